@@ -1,0 +1,306 @@
+"""Generate models/humanoid.xml: a standard-size human on the CMU ASF skeleton.
+
+Run from the repository root:  python tools/build_humanoid.py PATH/TO/cmu/asfamc
+
+Skeleton: the CMU Acclaim bone tree. Bone directions and lengths are the mean of the CMU
+subjects' ASF files, scaled uniformly to a 1.75 m stature (Armstrong 1988 style
+50th-percentile male, as in the paper). Hinge axes are the ASF ``axis`` frames (identical
+for every CMU subject), so AMC Euler angles copy onto the hinges one for one.
+
+Frames: MuJoCo is Z-up; the humanoid faces +x with +y its left. CMU is Y-up, facing +z with
++x its left, so a CMU vector (x, y, z) becomes (z, x, y) here (a proper rotation).
+
+The generated file is committed; tests check it stays consistent with this script's
+tables (radii bounds, names, ranges).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from topoik_robot.motions.asf import euler_matrix, read_asf  # noqa: E402
+
+STATURE = 1.75  # m
+U = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # CMU (Y-up) -> MuJoCo (Z-up)
+
+BONES = [  # (name, parent) in ASF hierarchy order; fingers and thumbs merged into the hand
+    ("lhipjoint", "root"), ("lfemur", "lhipjoint"), ("ltibia", "lfemur"), ("lfoot", "ltibia"),
+    ("ltoes", "lfoot"),
+    ("rhipjoint", "root"), ("rfemur", "rhipjoint"), ("rtibia", "rfemur"), ("rfoot", "rtibia"),
+    ("rtoes", "rfoot"),
+    ("lowerback", "root"), ("upperback", "lowerback"), ("thorax", "upperback"),
+    ("lowerneck", "thorax"), ("upperneck", "lowerneck"), ("head", "upperneck"),
+    ("lclavicle", "thorax"), ("lhumerus", "lclavicle"), ("lradius", "lhumerus"),
+    ("lwrist", "lradius"), ("lhand", "lwrist"),
+    ("rclavicle", "thorax"), ("rhumerus", "rclavicle"), ("rradius", "rhumerus"),
+    ("rwrist", "rradius"), ("rhand", "rwrist"),
+]
+
+# Hinge ranges, degrees, per ASF dof (rx, ry, rz order as in the ASF). The union of the ASF
+# limits and the 0.5-99.5 percentile of all CMU clips in shared/data/cmu/asfamc (Euler
+# triples canonicalized to the representation nearest the rest pose), widened by 10 degrees;
+# knee and elbow flexion capped at the ASF's 170.
+RANGES = {
+    "lfemur": [(-170, 35), (-80, 80), (-70, 80)], "ltibia": [(-10, 170)],
+    "lfoot": [(-60, 100), (-80, 50)], "ltoes": [(-100, 65)],
+    "rfemur": [(-170, 30), (-80, 80), (-80, 70)], "rtibia": [(-10, 170)],
+    "rfoot": [(-65, 100), (-60, 80)], "rtoes": [(-100, 70)],
+    "lowerback": [(-30, 60), (-40, 40), (-40, 40)], "upperback": [(-30, 55), (-40, 40), (-40, 40)],
+    "thorax": [(-30, 55), (-40, 40), (-40, 40)], "lowerneck": [(-35, 55), (-40, 40), (-45, 40)],
+    "upperneck": [(-35, 55), (-40, 40), (-40, 60)], "head": [(-30, 55), (-40, 40), (-40, 45)],
+    "lclavicle": [(-30, 20), (-15, 30)], "lhumerus": [(-105, 110), (-100, 100), (-100, 130)],
+    "lradius": [(-10, 170)], "lwrist": [(-180, 95)], "lhand": [(-100, 100), (-55, 80)],
+    "rclavicle": [(-20, 30), (-30, 15)], "rhumerus": [(-100, 115), (-150, 100), (-130, 100)],
+    "rradius": [(-10, 170)], "rwrist": [(-180, 115)], "rhand": [(-100, 100), (-65, 125)],
+}
+
+# Real segment radii (m) = circumference / 2 pi, ANSUR II male means (Gordon et al. 2014,
+# "2012 Anthropometric Survey of U.S. Army Personnel"; close to Armstrong 1988's
+# 50th-percentile aviator): biceps circumference (flexed) 358 mm, forearm (flexed) 299 mm,
+# wrist 175 mm, thigh 626 mm, lower thigh (above knee) 402 mm, calf 391 mm, ankle 224 mm,
+# neck 399 mm. Capsule radii below are 70-100 % of these (the ratio is written into the
+# model next to each geom).
+REAL_RADIUS = {
+    "upper_arm": 0.358 / (2 * np.pi), "forearm": 0.299 / (2 * np.pi),
+    "wrist": 0.175 / (2 * np.pi), "thigh": 0.626 / (2 * np.pi),
+    "lower_thigh": 0.402 / (2 * np.pi), "calf": 0.391 / (2 * np.pi),
+    "ankle": 0.224 / (2 * np.pi), "neck": 0.399 / (2 * np.pi),
+}
+CAPSULE = {  # segment -> (radius m, real-radius key)
+    "thigh": (0.072, "thigh"), "knee": (0.052, "lower_thigh"), "shank": (0.046, "calf"),
+    "upper_arm": (0.042, "upper_arm"), "forearm": (0.034, "forearm"),
+    "distal_forearm": (0.027, "forearm"), "neck": (0.048, "neck"), "clavicle": (0.033, "neck"),
+}
+# Boxes and the head sphere (half sizes, m): torso breadth/depth at about 85 % of ANSUR
+# chest breadth 332 / depth 256, waist breadth 322 / depth 248, hip breadth 360 mm; hand
+# breadth 89, thickness ~30, length 193 mm; foot length 270, breadth 102 mm; head
+# circumference 574 mm (r 91 mm).
+HEAD_RADIUS = 0.085
+
+
+def mean_skeleton(asf_dir: Path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Mean bone vectors (CMU frame, metres) and hinge axis frames C over all subjects."""
+    skeletons = [read_asf(p) for p in sorted(asf_dir.glob("*/*.asf"))]
+    if not skeletons:
+        raise SystemExit(f"no ASF files under {asf_dir}")
+    vectors, axes = {}, {}
+    for name, _ in BONES:
+        v = np.mean([s.bones[name].direction * s.bones[name].length * s.length_unit
+                     for s in skeletons], axis=0)
+        vectors[name] = v
+        axes[name] = skeletons[0].axis_matrix(name)
+    return vectors, axes
+
+
+def fmt(v) -> str:
+    return " ".join(f"{x:.4f}".rstrip("0").rstrip(".") if abs(x) > 5e-5 else "0" for x in v)
+
+
+def build(asf_dir: Path) -> str:
+    vec_cmu, axes_cmu = mean_skeleton(asf_dir)
+    vec = {n: U @ v for n, v in vec_cmu.items()}
+    children = {n: [c for c, p in BONES if p == n] for n in ["root"] + [b for b, _ in BONES]}
+
+    # Rest pose, legs vertical (CMU rest has them splayed 20 deg: femur axis rz -20): the
+    # stature is measured from the sole to the top of the head sphere.
+    def leg_height(side: str) -> float:
+        return -(vec[f"{side}hipjoint"][2]) + np.linalg.norm(vec[f"{side}femur"]) + np.linalg.norm(
+            vec[f"{side}tibia"])
+
+    spine = sum(vec[n][2] for n in ["lowerback", "upperback", "thorax", "lowerneck", "upperneck"])
+    head_center = 0.8 * vec["head"][2]
+    ankle_height = 0.075
+    raw_stature = ankle_height + 0.5 * (leg_height("l") + leg_height("r")) + spine + head_center \
+        + HEAD_RADIUS
+    scale = (STATURE - ankle_height - HEAD_RADIUS) / (raw_stature - ankle_height - HEAD_RADIUS)
+    vec = {n: v * scale for n, v in vec.items()}
+
+    def hinge_axes(name: str) -> dict[str, np.ndarray]:
+        c = U @ axes_cmu[name]
+        return {"rx": c[:, 0], "ry": c[:, 1], "rz": c[:, 2]}
+
+    out: list[str] = []
+    add = out.append
+
+    def cap(body: str, a: float, b: float, r: float, key: str, cls: str = "body",
+            offset=np.zeros(3)) -> None:
+        p0, p1 = a * vec[body] + offset, b * vec[body] + offset
+        real = REAL_RADIUS[key]
+        add(f'<geom name="{body}_{key}" class="{cls}" type="capsule" size="{r:.3f}" '
+            f'fromto="{fmt(p0)} {fmt(p1)}"/> <!-- r {r * 1000:.0f} mm = '
+            f'{100 * r / real:.0f}% of real {real * 1000:.0f} mm -->')
+
+    def box(body: str, name: str, pos, half, axis_along=None) -> None:
+        if axis_along is None:
+            add(f'<geom name="{body}_{name}" type="box" pos="{fmt(pos)}" size="{fmt(half)}"/>')
+        else:
+            a, b = axis_along
+            add(f'<geom name="{body}_{name}" type="box" size="{fmt(half[:2])}" '
+                f'fromto="{fmt(a)} {fmt(b)}"/>')
+
+    def geoms(body: str) -> None:
+        v = vec[body]
+        side = body[0]
+        if body.endswith("femur"):
+            cap(body, 0.0, 0.55, CAPSULE["thigh"][0], "thigh")
+            cap(body, 0.55, 0.92, CAPSULE["knee"][0], "lower_thigh")
+        elif body.endswith("tibia"):
+            cap(body, 0.08, 0.86, CAPSULE["shank"][0], "calf")
+        elif body.endswith("foot"):
+            # flat at rest: from 6 cm behind the ankle (heel) to the ball of the foot
+            sole = -ankle_height + 0.012
+            heel = np.array([-0.055, 0.0, sole + 0.03])
+            ball = np.array([v[0], v[1], sole + 0.022])
+            box(body, "foot", None, np.array([0.043, 0.024]), axis_along=(heel, ball))
+        elif body.endswith("toes"):
+            sole = -ankle_height + 0.012 - vec[f"{side}foot"][2]
+            add(f'<geom name="{body}_toes" type="box" pos="{fmt(0.45 * v + [0, 0, sole + 0.012])}" '
+                f'size="{fmt([0.035, 0.04, 0.011])}"/>')
+        elif body == "lowerback":
+            box(body, "abdomen", 0.55 * v + [0.0, 0, 0], np.array([0.092, 0.125, 0.065]))
+        elif body == "upperback":
+            box(body, "lower_chest", 0.5 * v + [0.005, 0, 0], np.array([0.1, 0.13, 0.06]))
+        elif body == "thorax":
+            box(body, "upper_chest", 0.45 * v + [0.0, 0, 0], np.array([0.095, 0.128, 0.07]))
+        elif body in ("lowerneck", "upperneck"):
+            cap(body, 0.0, 1.0, CAPSULE["neck"][0], "neck")
+        elif body == "head":
+            add(f'<geom name="head_skull" type="sphere" size="{HEAD_RADIUS}" '
+                f'pos="{fmt(0.8 * v + [0.015, 0, 0])}"/> <!-- head circumference 574 mm: r 91 mm -->')
+        elif body.endswith("clavicle"):
+            cap(body, 0.35, 0.8, CAPSULE["clavicle"][0], "neck", offset=np.array([-0.01, 0, -0.02]))
+        elif body.endswith("humerus"):
+            cap(body, 0.1, 0.9, CAPSULE["upper_arm"][0], "upper_arm")
+        elif body.endswith("radius"):
+            cap(body, 0.05, 1.0, CAPSULE["forearm"][0], "forearm")
+        elif body.endswith("wrist"):
+            cap(body, 0.0, 0.8, CAPSULE["distal_forearm"][0], "forearm")
+        elif body.endswith("hand"):
+            d = v / np.linalg.norm(v)
+            # palm down at rest: breadth along x (forward), thickness along z
+            add(f'<geom name="{body}_palm" type="box" pos="{fmt(0.085 * d)}" '
+                f'size="{fmt([0.04, 0.085, 0.0135])}"/> <!-- hand length 193, breadth 89 mm -->')
+
+    def emit(body: str, depth: int) -> None:
+        ind = "  " * depth
+        pos = parent_end(body)
+        out.append(f"{ind}<body name=\"{body}\" pos=\"{fmt(pos)}\">")
+        bone = read_dofs[body]
+        # Hinges declared z, y, x: MuJoCo composes hinges in declaration order, so the body
+        # rotation is Rz @ Ry @ Rx, the Acclaim fixed-axis XYZ convention of the AMC values.
+        axes = hinge_axes(body)
+        for dof in ("rz", "ry", "rx"):
+            if dof in bone:
+                k = bone.index(dof)
+                lo, hi = RANGES[body][k]
+                out.append(f'{ind}  <joint name="{body}_{dof}" axis="{fmt(axes[dof])}" '
+                           f'range="{lo} {hi}"/>')
+        start = len(out)
+        geoms(body)
+        if len(out) == start:  # no collision geometry (hip offsets): give it a token mass
+            out.append('<inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>')
+        for i in range(start, len(out)):
+            out[i] = f"{ind}  {out[i]}"
+        if body in SITES:
+            for sname, frac, extra in SITES[body]:
+                out.append(f'{ind}  <site name="{sname}" pos="{fmt(frac * vec[body] + extra)}"/>')
+        for c in children[body]:
+            emit(c, depth + 1)
+        out.append(f"{ind}</body>")
+
+    def parent_end(body: str) -> np.ndarray:
+        p = BONES_PARENT[body]
+        return np.zeros(3) if p == "root" else vec[p]
+
+    BONES_PARENT = dict(BONES)
+    read_dofs = {}
+    ref = read_asf(sorted(asf_dir.glob("*/*.asf"))[0])
+    for n, _ in BONES:
+        read_dofs[n] = list(ref.bones[n].dofs)
+    head_c = 0.8 * vec["head"] + np.array([0.015, 0, 0])
+    SITES = {
+        "head": [("head", 0.0, head_c)],
+        "lhand": [("lhand", 0.0, vec["lhand"] / np.linalg.norm(vec["lhand"]) * 0.09)],
+        "rhand": [("rhand", 0.0, vec["rhand"] / np.linalg.norm(vec["rhand"]) * 0.09)],
+        "lfoot": [("lfoot", 1.0, np.zeros(3))],
+        "rfoot": [("rfoot", 1.0, np.zeros(3))],
+        "ltoes": [("ltoes_tip", 1.0, np.zeros(3))],
+        "rtoes": [("rtoes_tip", 1.0, np.zeros(3))],
+    }
+    # Root height at rest (legs splayed as in the CMU rest pose) so the soles touch the floor.
+    root_z = ankle_height - 0.5 * sum(
+        vec[f"{s}hipjoint"][2] + (vec[f"{s}femur"][2] + vec[f"{s}tibia"][2]) for s in "lr"
+    )
+
+    lines = [
+        "<!-- GENERATED by tools/build_humanoid.py: edit the script, not this file. -->",
+        "<!--",
+        f"  Standard-size humanoid (stature {STATURE} m) on the CMU Acclaim skeleton; bone vectors",
+        f"  are the mean of the CMU subjects' ASF files scaled by {scale:.4f}. Z up, facing +x.",
+        "  Hinges <bone>_rx|ry|rz have the ASF axis frames as axes and are declared z, y, x so",
+        "  the body rotation is Rz Ry Rx (AMC fixed-axis XYZ). Ranges in degrees.",
+        "  Collision: capsules with radius 70-100 % of the real segment radius (circumference /",
+        "  2 pi, ANSUR II male means, Gordon et al. 2014); boxes for torso, hands and feet at",
+        "  about 85-90 % of ANSUR breadths/depths; a sphere for the head. Only anatomically",
+        "  adjacent parts are exempt from contact (parent-child pairs by MuJoCo's filterparent,",
+        "  the rest in <contact><exclude>).",
+        "-->",
+        '<mujoco model="topoik_humanoid">',
+        '  <compiler angle="degree" autolimits="true"/>',
+        '  <option timestep="0.002"/>',
+        "  <default>",
+        '    <joint type="hinge" limited="true" damping="1" armature="0.01"/>',
+        '    <geom contype="1" conaffinity="1" condim="3" margin="0" rgba="0.55 0.6 0.8 1" '
+        'density="1000"/>',
+        '    <site size="0.015" rgba="1 0.5 0 0.6" group="3"/>',
+        '    <default class="body"/>',
+        "  </default>",
+        "  <worldbody>",
+        f'    <body name="root" pos="0 0 {root_z:.4f}">',
+        '      <freejoint name="root"/>',
+        f'      <geom name="root_pelvis" type="box" pos="{fmt([0.01, 0, -0.045])}" '
+        f'size="{fmt([0.1, 0.15, 0.075])}"/>',
+    ]
+    for c in children["root"]:
+        start = len(out)
+        emit(c, 3)
+        lines.extend(out[start:])
+    lines += ["    </body>", "  </worldbody>", "  <contact>"]
+    for a, b in EXCLUDES:
+        lines.append(f'    <exclude body1="{a}" body2="{b}"/>')
+    lines += ["  </contact>", "</mujoco>", ""]
+    return "\n".join(lines)
+
+
+def _excludes() -> list[tuple[str, str]]:
+    """Anatomically adjacent pairs that are not parent-child in the body tree."""
+    pairs = [("lowerback", "upperback"), ("root", "upperback"), ("lowerback", "thorax"),
+             ("upperback", "lowerneck"), ("thorax", "upperneck"), ("lowerneck", "head"),
+             ("lclavicle", "rclavicle")]
+    for s in "lr":
+        pairs += [
+            ("root", f"{s}femur"), ("lowerback", f"{s}femur"), (f"{s}hipjoint", f"{s}femur"),
+            ("root", f"{s}hipjoint"),
+            (f"{s}clavicle", "lowerneck"), (f"{s}clavicle", "upperneck"),
+            (f"{s}clavicle", "upperback"), (f"{s}clavicle", "head"),
+            (f"{s}humerus", "thorax"), (f"{s}humerus", "lowerneck"),
+            (f"{s}radius", f"{s}hand"), (f"{s}humerus", f"{s}wrist"),
+            (f"{s}tibia", f"{s}toes"),
+        ]
+    return pairs
+
+
+EXCLUDES = _excludes()
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        raise SystemExit(__doc__)
+    xml = build(Path(sys.argv[1]))
+    target = Path(__file__).resolve().parent.parent / "models" / "humanoid.xml"
+    target.write_text(xml)
+    print(f"wrote {target}")

@@ -1,0 +1,26 @@
+"""Locate packaged data files (models/, hardware/, sim/) from a checkout or an installed wheel."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from .errors import ModelError
+
+_REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def data_path(*parts: str) -> Path:
+    """Path of a data file shipped with the package, e.g. ``data_path("models", "humanoid.xml")``.
+
+    A wheel carries the folders under ``topoik_robot/_data``; an editable install or a
+    checkout finds them at the repository root.
+    """
+    packaged = resources.files("topoik_robot").joinpath("_data", *parts)
+    candidate = Path(str(packaged))
+    if candidate.exists():
+        return candidate
+    candidate = _REPO_ROOT.joinpath(*parts)
+    if candidate.exists():
+        return candidate
+    raise ModelError(f"packaged data file not found: {'/'.join(parts)}")

@@ -1,0 +1,284 @@
+"""The MuJoCo humanoid: joint layout, forward kinematics, Jacobians and normalization.
+
+A *pose* is the model's ``qpos`` (float64, length ``nq``): the root free joint (position in
+metres, then a unit quaternion w x y z), followed by one angle per hinge in radians.
+*Points* are the joint positions the method works with: every body origin (the start of
+each bone) followed by every site (end effectors ``head``, ``lhand``, ``rhand``, ``lfoot``,
+``rfoot`` and the toe tips), in world coordinates, metres. A plain name refers to the site
+when a site has it (``lhand`` is the hand's end effector) and to the body origin otherwise;
+``body:<name>`` always names the body origin.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ._resources import data_path
+from .errors import ModelError, PoseError, UnknownNameError
+
+END_EFFECTORS = ("head", "lhand", "rhand", "lfoot", "rfoot")
+
+
+def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
+    return [mujoco.mj_id2name(model, obj, i) or "" for i in range(count)]
+
+
+class Character:
+    """A humanoid loaded from MJCF (default: the packaged ``models/humanoid.xml``)."""
+
+    def __init__(self, model_path: str | Path | None = None) -> None:
+        path = Path(model_path) if model_path is not None else data_path("models", "humanoid.xml")
+        if not path.is_file():
+            raise ModelError(f"model file not found: {path}")
+        try:
+            self.model = mujoco.MjModel.from_xml_path(str(path))
+        except ValueError as exc:
+            raise ModelError(f"cannot load MJCF {path}: {exc}") from exc
+        self.path = path
+        m = self.model
+        if m.njnt == 0 or m.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ModelError(f"{path}: the first joint must be the root free joint")
+        self._data = mujoco.MjData(m)
+        self.nq = int(m.nq)
+        self.nv = int(m.nv)
+        self.body_names = _names(m, mujoco.mjtObj.mjOBJ_BODY, m.nbody)[1:]
+        self.site_names = _names(m, mujoco.mjtObj.mjOBJ_SITE, m.nsite)
+        missing = [s for s in END_EFFECTORS if s not in self.site_names]
+        if missing:
+            raise ModelError(f"{path}: end-effector sites missing: {', '.join(missing)}")
+        hinge_ids = [j for j in range(1, m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+        if len(hinge_ids) != m.njnt - 1:
+            raise ModelError(f"{path}: every joint but the root must be a hinge")
+        #: hinge names in qpos order
+        self.joint_names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in hinge_ids]
+        #: qpos address of each hinge, (n_joints,)
+        self.hinge_qpos = np.array([m.jnt_qposadr[j] for j in hinge_ids], dtype=int)
+        #: dof address of each hinge, (n_joints,)
+        self.hinge_dof = np.array([m.jnt_dofadr[j] for j in hinge_ids], dtype=int)
+        #: hinge ranges (n_joints, 2), radians
+        self.ranges = np.array([m.jnt_range[j] for j in hinge_ids], dtype=float)
+        self.point_names = self.body_names + self.site_names
+        self.n_points = len(self.point_names)
+        # A site named like a body (the end effectors head, lhand, ...) wins the plain name;
+        # every body origin is also reachable as "body:<name>".
+        self._point_index = {n: i for i, n in enumerate(self.point_names)}
+        self._point_index.update({f"body:{n}": i for i, n in enumerate(self.body_names)})
+        self._joint_index = {n: i for i, n in enumerate(self.joint_names)}
+        self._lo = np.full(self.nq, -np.inf)
+        self._hi = np.full(self.nq, np.inf)
+        self._lo[self.hinge_qpos] = self.ranges[:, 0]
+        self._hi[self.hinge_qpos] = self.ranges[:, 1]
+
+    # ------------------------------------------------------------------ names
+    def point_index(self, name: str) -> int:
+        """Index of a body or site in :meth:`points` output."""
+        try:
+            return self._point_index[name]
+        except KeyError:
+            raise UnknownNameError(
+                f"unknown joint/site {name!r}; known: {', '.join(self.point_names)}"
+            ) from None
+
+    def joint_index(self, name: str) -> int:
+        """Index of a hinge in ``joint_names`` (its qpos address is ``hinge_qpos[i]``)."""
+        try:
+            return self._joint_index[name]
+        except KeyError:
+            raise UnknownNameError(f"unknown hinge {name!r}") from None
+
+    def site_id(self, name: str) -> int:
+        if name not in self.site_names:
+            raise UnknownNameError(f"unknown site {name!r}; known: {', '.join(self.site_names)}")
+        return self.site_names.index(name)
+
+    # ------------------------------------------------------------------ poses
+    def default_pose(self) -> np.ndarray:
+        """The rest pose ``qpos0`` (CMU rest: arms out, legs splayed), a fresh copy."""
+        return self.model.qpos0.copy()
+
+    def standing_pose(self) -> np.ndarray:
+        """A relaxed standing pose: legs vertical, arms hanging, elbows slightly bent."""
+        q = self.default_pose()
+        # Degrees: legs as in a real CMU standing frame (13_29, frame 1); upper arms hanging
+        # about 10 degrees out from vertical, elbows slightly bent.
+        values = {
+            "lfemur_rz": -18.0, "rfemur_rz": 18.0, "lfemur_rx": -5.0, "rfemur_rx": -5.0,
+            "lhumerus_rx": -30.0, "lhumerus_ry": 0.0, "lhumerus_rz": 80.0,
+            "rhumerus_rx": -30.0, "rhumerus_ry": 0.0, "rhumerus_rz": -80.0,
+            "lradius_rx": 25.0, "rradius_rx": 25.0, "lhand_rx": -25.0, "rhand_rx": -25.0,
+        }
+        for name, v in values.items():
+            if name in self._joint_index:
+                q[self.hinge_qpos[self._joint_index[name]]] = np.deg2rad(v)
+        return self.place_on_floor(q)
+
+    def check_pose(self, pose: object) -> np.ndarray:
+        """Validate a pose: float array of length ``nq``, finite. Returns it as float64."""
+        try:
+            q = np.asarray(pose, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise PoseError(f"pose is not numeric: {exc}") from None
+        if q.shape != (self.nq,):
+            raise PoseError(f"pose must have shape ({self.nq},), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            bad = int(np.flatnonzero(~np.isfinite(q))[0])
+            raise PoseError(f"pose has a non-finite value at qpos[{bad}]")
+        return q
+
+    def check_poses(self, poses: object) -> np.ndarray:
+        """Validate a batch of poses (B, nq)."""
+        try:
+            q = np.asarray(poses, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise PoseError(f"poses are not numeric: {exc}") from None
+        if q.ndim != 2 or q.shape[1] != self.nq:
+            raise PoseError(f"poses must have shape (B, {self.nq}), got {q.shape}")
+        if not np.all(np.isfinite(q)):
+            raise PoseError("poses contain non-finite values")
+        return q
+
+    def clip_to_ranges(self, pose: np.ndarray) -> np.ndarray:
+        """Clamp hinge angles into their ranges (works on (nq,) or (B, nq))."""
+        return np.clip(pose, self._lo, self._hi)
+
+    def within_ranges(self, pose: np.ndarray, tol: float = 1e-9) -> bool:
+        q = np.asarray(pose)
+        return bool(np.all(q >= self._lo - tol) and np.all(q <= self._hi + tol))
+
+    def integrate(self, pose: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Pose moved by a velocity-space step ``dq`` (nv,) (root rotation on the sphere)."""
+        q = pose.copy()
+        mujoco.mj_integratePos(self.model, q, np.asarray(dq, dtype=float), 1.0)
+        return q
+
+    # ------------------------------------------------------------------ kinematics
+    def kinematics(self, pose: np.ndarray) -> mujoco.MjData:
+        """Run forward kinematics; returns the character's (reused) MjData."""
+        d = self._data
+        d.qpos[:] = pose
+        mujoco.mj_kinematics(self.model, d)
+        return d
+
+    def points(self, pose: np.ndarray) -> np.ndarray:
+        """Joint positions (P, 3), metres: body origins then sites."""
+        d = self.kinematics(self.check_pose(pose))
+        return np.concatenate([d.xpos[1:], d.site_xpos])
+
+    def points_batch(self, poses: np.ndarray) -> np.ndarray:
+        """Joint positions of a batch of poses, (B, nq) -> (B, P, 3)."""
+        q = self.check_poses(poses)
+        out = np.empty((q.shape[0], self.n_points, 3))
+        m, d = self.model, self._data
+        nb = m.nbody - 1
+        for i in range(q.shape[0]):  # mj_kinematics is the fast path; the loop is thin
+            d.qpos[:] = q[i]
+            mujoco.mj_kinematics(m, d)
+            out[i, :nb] = d.xpos[1:]
+            out[i, nb:] = d.site_xpos
+        return out
+
+    def site_position(self, pose: np.ndarray, name: str) -> np.ndarray:
+        """World position (3,) of a site or body, metres."""
+        return self.points(pose)[self.point_index(name)].copy()
+
+    def point_jacobian(
+        self, pose: np.ndarray, names: Sequence[str] | None = None, *, fk_done: bool = False
+    ) -> np.ndarray:
+        """Analytic Jacobians of points w.r.t. the velocity vector: (len(names), 3, nv).
+
+        ``names`` default to every point. Uses ``mj_jacBody``/``mj_jacSite``.
+        """
+        idx = (np.arange(self.n_points) if names is None
+               else np.array([self.point_index(n) for n in names]))
+        return self.point_jacobian_idx(pose, idx, fk_done=fk_done)
+
+    def point_jacobian_idx(
+        self, pose: np.ndarray, idx: Iterable[int], *, fk_done: bool = False
+    ) -> np.ndarray:
+        """Like :meth:`point_jacobian` with point indices instead of names."""
+        m = self.model
+        d = self._data if fk_done else self.kinematics(self.check_pose(pose))
+        idx = np.asarray(list(idx), dtype=int)
+        jac = np.zeros((idx.size, 3, self.nv))
+        nb = m.nbody - 1
+        for k, i in enumerate(idx):
+            if i < nb:
+                mujoco.mj_jacBody(m, d, jac[k], None, int(i) + 1)
+            else:
+                mujoco.mj_jacSite(m, d, jac[k], None, int(i) - nb)
+        return jac
+
+    def qpos_to_qvel_map(self) -> np.ndarray:
+        """Indices into qpos of the hinges, aligned with their dof indices (for Jacobians)."""
+        return self.hinge_qpos
+
+    # ------------------------------------------------------------------ normalization
+    def heading(self, pose: np.ndarray) -> float:
+        """Root rotation about the vertical axis, radians (yaw of the root's forward axis)."""
+        w, x, y, z = pose[3:7]
+        fx = 1 - 2 * (y * y + z * z)
+        fy = 2 * (x * y + w * z)
+        return float(np.arctan2(fy, fx))
+
+    def normalize(self, pose: np.ndarray) -> np.ndarray:
+        """Remove the root's horizontal translation and its rotation about the vertical axis.
+
+        Works on (nq,) or (B, nq); the root height and tilt are kept.
+        """
+        q = np.array(pose, dtype=float, copy=True)
+        single = q.ndim == 1
+        q2 = q[None] if single else q
+        w, x, y, z = q2[:, 3], q2[:, 4], q2[:, 5], q2[:, 6]
+        yaw = np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+        # q_new = q_z(-yaw) * q
+        c, s = np.cos(-yaw / 2), np.sin(-yaw / 2)
+        q2[:, 3:7] = np.stack([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w], axis=1)
+        q2[:, 3:7] /= np.linalg.norm(q2[:, 3:7], axis=1, keepdims=True)
+        q2[:, 0:2] = 0.0
+        return q2[0] if single else q2
+
+    def place(self, pose: np.ndarray, xy: Sequence[float], yaw: float) -> np.ndarray:
+        """Inverse of :meth:`normalize`: rotate a pose about the vertical axis by ``yaw``
+        (radians, about the world origin) and shift it horizontally by ``xy`` (metres)."""
+        q = np.array(pose, dtype=float, copy=True)
+        c, s = np.cos(yaw / 2), np.sin(yaw / 2)
+        w, x, y, z = q[3:7]
+        q[3:7] = [c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w]
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        px, py = q[0], q[1]
+        q[0] = cy * px - sy * py + xy[0]
+        q[1] = sy * px + cy * py + xy[1]
+        return q
+
+    def lowest_point(self, pose: np.ndarray) -> float:
+        """Height (m) of the lowest point of the collision geometry (for floor placement)."""
+        d = self.kinematics(self.check_pose(pose))
+        m = self.model
+        low = np.inf
+        for g in range(m.ngeom):
+            if m.geom_bodyid[g] == 0:
+                continue
+            low = min(low, _geom_lowest(m, d, g))
+        return float(low)
+
+    def place_on_floor(self, pose: np.ndarray) -> np.ndarray:
+        """Shift the root vertically so the lowest collision geometry touches z = 0."""
+        q = np.array(pose, dtype=float, copy=True)
+        q[2] -= self.lowest_point(q)
+        return q
+
+
+def _geom_lowest(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
+    """Lowest z of a primitive geom in world coordinates."""
+    pos, mat, size, kind = d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3), m.geom_size[g], m.geom_type[g]
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return pos[2] - size[0]
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return pos[2] - abs(mat[2, 2]) * size[1] - size[0]
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return pos[2] - float(np.abs(mat[2, :]) @ size)
+    return pos[2] - m.geom_rbound[g]

@@ -1,0 +1,105 @@
+"""Neighbour search and local PCA: the latent space of paper section 5.
+
+Topology-aware search (paper 5.1, 5.2): the ``n_topology`` records nearest in GLI distance
+(eq. 2; in object scenes the interaction GLI distance is added, eq. 3), then the ``k``
+nearest of those by joint-angle distance. The kinematic search of CH05 takes the ``k``
+nearest by joint-angle distance over the whole database. Small databases are searched by
+brute force, large ones with a KD-tree (``scipy.spatial.cKDTree``); both return the same
+records, ordered by (distance, index).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+#: Databases at least this large are indexed with KD-trees.
+KD_TREE_MIN_SIZE = 20_000
+
+
+class NearestSearch:
+    """k-nearest records to a query in one feature space (Euclidean), exact."""
+
+    def __init__(self, features: np.ndarray, *, use_tree: bool | None = None) -> None:
+        self.features = np.ascontiguousarray(features, dtype=float)
+        n = self.features.shape[0]
+        self.use_tree = (n >= KD_TREE_MIN_SIZE) if use_tree is None else use_tree
+        self._tree = cKDTree(self.features) if self.use_tree else None
+        self._sq_norms = np.einsum("ij,ij->i", self.features, self.features)
+
+    def __len__(self) -> int:
+        return self.features.shape[0]
+
+    def query(self, x: np.ndarray, k: int) -> np.ndarray:
+        """Indices (min(k, N),) of the nearest records, ordered by (distance, index)."""
+        n = len(self)
+        k = min(k, n)
+        if self._tree is not None:
+            # One extra candidate lets ties at the boundary resolve by index, as brute force.
+            dist, idx = self._tree.query(x, k=min(k + 1, n))
+            dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
+            order = np.lexsort((idx, np.round(dist, 12)))[:k]
+            return idx[order]
+        d2 = self._sq_norms - 2.0 * (self.features @ x) + float(x @ x)
+        if k < n:
+            part = np.argpartition(d2, k)[: k + 1] if k + 1 < n else np.arange(n)
+        else:
+            part = np.arange(n)
+        dist = np.sqrt(np.maximum(d2[part], 0.0))
+        order = np.lexsort((part, np.round(dist, 12)))[:k]
+        return part[order]
+
+
+def nearest_in_subset(features: np.ndarray, subset: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
+    """The k records of ``subset`` nearest to ``x`` in ``features``, by (distance, index)."""
+    diff = features[subset] - x
+    dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    order = np.lexsort((subset, np.round(dist, 12)))[:k]
+    return subset[order]
+
+
+@dataclass(frozen=True)
+class LatentSpace:
+    """Local PCA of neighbour postures (paper 5.1).
+
+    ``mean`` (nv,) and ``basis`` (nv, n) with orthonormal columns, in posture-vector
+    coordinates (metres and radians); ``scale`` (n,) the neighbours' standard deviation along
+    each axis; ``neighbours`` the database indices it was built from.
+    """
+
+    mean: np.ndarray
+    basis: np.ndarray
+    scale: np.ndarray
+    neighbours: np.ndarray
+
+    @property
+    def dim(self) -> int:
+        return self.basis.shape[1]
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        """Latent coordinates (n,) of a posture vector (nv,)."""
+        return self.basis.T @ (x - self.mean)
+
+    def back_project(self, latent: np.ndarray) -> np.ndarray:
+        """Posture vector (nv,) of latent coordinates (n,)."""
+        return self.mean + self.basis @ latent
+
+    @classmethod
+    def from_samples(cls, samples: np.ndarray, neighbours: np.ndarray, dim: int) -> LatentSpace:
+        """PCA of ``samples`` (K, nv) to at most ``dim`` axes; near-zero-variance axes dropped."""
+        mean = samples.mean(axis=0)
+        centred = samples - mean
+        # Eigen-decomposition of the K x K Gram matrix is cheaper than an SVD of K x nv.
+        gram = centred @ centred.T
+        evals, evecs = np.linalg.eigh(gram)
+        evals, evecs = evals[::-1], evecs[:, ::-1]
+        keep = evals > max(1e-12, 1e-10 * float(evals[0]) if evals.size else 0.0)
+        keep[dim:] = False
+        sv = np.sqrt(evals[keep])
+        basis = centred.T @ (evecs[:, keep] / sv)
+        # Re-orthonormalize: the Gram route loses a little orthogonality on tiny axes.
+        basis, _ = np.linalg.qr(basis)
+        scale = sv / np.sqrt(max(samples.shape[0] - 1, 1))
+        return cls(mean=mean, basis=basis, scale=scale, neighbours=neighbours)
