@@ -110,7 +110,7 @@
             <body name="lclavicle" pos="0.0037 0.001 0.121">
               <joint name="lclavicle_rz" axis="1 0 0" range="-15 30"/>
               <joint name="lclavicle_ry" axis="0 0 1" range="-30 20"/>
-              <geom name="lclavicle_neck" class="body" type="capsule" size="0.033" fromto="-0.0141 0.0649 0.0041 -0.0193 0.1483 0.035"/> <!-- r 33 mm = 52% of real 64 mm -->
+              <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
               <body name="lhumerus" pos="-0.0117 0.1854 0.0687">
                 <joint name="lhumerus_rz" axis="-0.866 0 -0.5" range="-100 130"/>
                 <joint name="lhumerus_ry" axis="0 -1 0" range="-100 100"/>
@@ -121,7 +121,7 @@
                   <geom name="lradius_forearm" class="body" type="capsule" size="0.034" fromto="0 0.0096 0 0 0.1926 0"/> <!-- r 34 mm = 71% of real 48 mm -->
                   <body name="lwrist" pos="0 0.1926 0">
                     <joint name="lwrist_ry" axis="0 -1 0" range="-180 95"/>
-                    <geom name="lwrist_forearm" class="body" type="capsule" size="0.027" fromto="0 0 0 0 0.0771 0"/> <!-- r 27 mm = 57% of real 48 mm -->
+                    <geom name="lwrist_wrist" class="body" type="capsule" size="0.027" fromto="0 0 0 0 0.0771 0"/> <!-- r 27 mm = 97% of real 28 mm -->
                     <body name="lhand" pos="0 0.0963 0">
                       <joint name="lhand_rz" axis="0 0 1" range="-55 80"/>
                       <joint name="lhand_rx" axis="-1 0 0" range="-100 100"/>
@@ -135,7 +135,7 @@
             <body name="rclavicle" pos="0.0037 0.001 0.121">
               <joint name="rclavicle_rz" axis="1 0 0" range="-30 15"/>
               <joint name="rclavicle_ry" axis="0 0 1" range="-20 30"/>
-              <geom name="rclavicle_neck" class="body" type="capsule" size="0.033" fromto="-0.0155 -0.0619 0.0057 -0.0225 -0.1416 0.0387"/> <!-- r 33 mm = 52% of real 64 mm -->
+              <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
               <body name="rhumerus" pos="-0.0157 -0.177 0.0734">
                 <joint name="rhumerus_rz" axis="-0.866 0 -0.5" range="-130 100"/>
                 <joint name="rhumerus_ry" axis="0 1 0" range="-150 100"/>
@@ -146,7 +146,7 @@
                   <geom name="rradius_forearm" class="body" type="capsule" size="0.034" fromto="0 -0.0096 0 0 -0.1924 0"/> <!-- r 34 mm = 71% of real 48 mm -->
                   <body name="rwrist" pos="0 -0.1924 0">
                     <joint name="rwrist_ry" axis="0 1 0" range="-180 115"/>
-                    <geom name="rwrist_forearm" class="body" type="capsule" size="0.027" fromto="0 0 0 0 -0.0769 0"/> <!-- r 27 mm = 57% of real 48 mm -->
+                    <geom name="rwrist_wrist" class="body" type="capsule" size="0.027" fromto="0 0 0 0 -0.0769 0"/> <!-- r 27 mm = 97% of real 28 mm -->
                     <body name="rhand" pos="0 -0.0962 0">
                       <joint name="rhand_rz" axis="0 0 1" range="-65 125"/>
                       <joint name="rhand_rx" axis="1 0 0" range="-100 100"/>
@@ -177,7 +177,6 @@
     <exclude body1="lclavicle" body2="lowerneck"/>
     <exclude body1="lclavicle" body2="upperneck"/>
     <exclude body1="lclavicle" body2="upperback"/>
-    <exclude body1="lclavicle" body2="head"/>
     <exclude body1="lhumerus" body2="thorax"/>
     <exclude body1="lhumerus" body2="lowerneck"/>
     <exclude body1="lradius" body2="lhand"/>
@@ -190,7 +189,6 @@
     <exclude body1="rclavicle" body2="lowerneck"/>
     <exclude body1="rclavicle" body2="upperneck"/>
     <exclude body1="rclavicle" body2="upperback"/>
-    <exclude body1="rclavicle" body2="head"/>
     <exclude body1="rhumerus" body2="thorax"/>
     <exclude body1="rhumerus" body2="lowerneck"/>
     <exclude body1="rradius" body2="rhand"/>

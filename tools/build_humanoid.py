@@ -73,7 +73,7 @@ REAL_RADIUS = {
 CAPSULE = {  # segment -> (radius m, real-radius key)
     "thigh": (0.072, "thigh"), "knee": (0.052, "lower_thigh"), "shank": (0.046, "calf"),
     "upper_arm": (0.042, "upper_arm"), "forearm": (0.034, "forearm"),
-    "distal_forearm": (0.027, "forearm"), "neck": (0.048, "neck"), "clavicle": (0.033, "neck"),
+    "distal_forearm": (0.027, "wrist"), "neck": (0.048, "neck"),
 }
 # Boxes and the head sphere (half sizes, m): torso breadth/depth at about 85 % of ANSUR
 # chest breadth 332 / depth 256, waist breadth 322 / depth 248, hip breadth 360 mm; hand
@@ -171,14 +171,12 @@ def build(asf_dir: Path) -> str:
         elif body == "head":
             add(f'<geom name="head_skull" type="sphere" size="{HEAD_RADIUS}" '
                 f'pos="{fmt(0.8 * v + [0.015, 0, 0])}"/> <!-- head circumference 574 mm: r 91 mm -->')
-        elif body.endswith("clavicle"):
-            cap(body, 0.35, 0.8, CAPSULE["clavicle"][0], "neck", offset=np.array([-0.01, 0, -0.02]))
         elif body.endswith("humerus"):
             cap(body, 0.1, 0.9, CAPSULE["upper_arm"][0], "upper_arm")
         elif body.endswith("radius"):
             cap(body, 0.05, 1.0, CAPSULE["forearm"][0], "forearm")
         elif body.endswith("wrist"):
-            cap(body, 0.0, 0.8, CAPSULE["distal_forearm"][0], "forearm")
+            cap(body, 0.0, 0.8, CAPSULE["distal_forearm"][0], "wrist")
         elif body.endswith("hand"):
             d = v / np.linalg.norm(v)
             # palm down at rest: breadth along x (forward), thickness along z
@@ -286,7 +284,7 @@ def _excludes() -> list[tuple[str, str]]:
             ("root", f"{s}femur"), ("lowerback", f"{s}femur"), (f"{s}hipjoint", f"{s}femur"),
             ("root", f"{s}hipjoint"),
             (f"{s}clavicle", "lowerneck"), (f"{s}clavicle", "upperneck"),
-            (f"{s}clavicle", "upperback"), (f"{s}clavicle", "head"),
+            (f"{s}clavicle", "upperback"),
             (f"{s}humerus", "thorax"), (f"{s}humerus", "lowerneck"),
             (f"{s}radius", f"{s}hand"), (f"{s}humerus", f"{s}wrist"),
             (f"{s}tibia", f"{s}toes"),

@@ -202,6 +202,7 @@ class Character:
         """Like :meth:`point_jacobian` with point indices instead of names."""
         m = self.model
         d = self._data if fk_done else self.kinematics(self.check_pose(pose))
+        mujoco.mj_comPos(m, d)  # mj_jac* read cdof and subtree_com
         idx = np.asarray(list(idx), dtype=int)
         jac = np.zeros((idx.size, 3, self.nv))
         nb = m.nbody - 1

@@ -1,0 +1,27 @@
+"""Shared fixtures. Rendering runs offscreen (EGL) on machines without a display."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import pytest  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+CMU = REPO.parent / "shared" / "data" / "cmu"
+
+
+@pytest.fixture(scope="session")
+def character():
+    from topoik_robot import Character
+
+    return Character()
+
+
+@pytest.fixture(scope="session")
+def cmu_dir() -> Path:
+    if not (CMU / "asfamc").is_dir():
+        pytest.skip("CMU mocap not found at ../shared/data/cmu")
+    return CMU

@@ -1,0 +1,28 @@
+"""topoik_robot: topology-aware data-driven inverse kinematics (Ho, Shum, Cheung, Yuen 2013).
+
+    from topoik_robot import Character, MotionDatabase, TopologyIK, KinematicIK, ContactAudit
+"""
+
+from __future__ import annotations
+
+from .audit import ContactAudit
+from .character import Character
+from .errors import TopoIKError
+
+__version__ = "0.1.0"
+
+__all__ = ["Character", "ContactAudit", "KinematicIK", "MotionDatabase", "TopologyIK",
+           "TopoIKError", "__version__"]
+
+
+def __getattr__(name: str):
+    # The database and solver import lazily so `import topoik_robot` stays light.
+    if name == "MotionDatabase":
+        from .database import MotionDatabase
+
+        return MotionDatabase
+    if name in ("TopologyIK", "KinematicIK"):
+        from . import solver
+
+        return getattr(solver, name)
+    raise AttributeError(f"module 'topoik_robot' has no attribute {name!r}")

@@ -1,0 +1,406 @@
+"""Posture synthesis in the latent space (paper section 6): TopologyIK and the CH05 baseline.
+
+Each frame: build the latent space around the current posture (:mod:`topoik_robot.latent`),
+then take up to ``iterations`` linearized steps. A step ``dl`` minimizes
+``w_t E_t + w_m E_m + w_s E_s`` subject to the positional constraints (eq. 12), solved as
+the KKT system of eq. 13. Each energy term and the constraints are a small function below
+that returns its rows:
+
+- :func:`topology_term`    E_t = ||J_GLI dl + (G - G_c)||     (eqs. 4-5, change of GLI)
+- :func:`continuity_term`  E_m = ||J_pos dl + (p - p_c)||     (eqs. 6-8, change of positions)
+- :func:`style_term`       E_s = ||l + dl||                   (eq. 9, stay near the centre)
+- :func:`positional_constraints`  J_j dl = target_j - p_j     (eqs. 10-11)
+- :func:`solve_kkt`        eq. 13 with M of eq. 14
+
+Choices where the paper is silent or fragile (documented in the README):
+
+- Jacobians are analytic: joint-position Jacobians from MuJoCo's kinematics (joint axes and
+  anchors), chained with the PCA basis; the GLI derivative is analytic (gli.py).
+- The changes in E_t and E_m are measured from the frame's input posture, so the projection
+  of the input onto the latent space is charged as a change too.
+- Root horizontal position and heading: normalized out of the "basic" database, so three
+  global unknowns (dx, dy, dyaw) join the latent step; they are free in the style term and
+  damped by the continuity term. Object scenes store the root relative to the object, so
+  it is part of the latent space there and no global unknowns are added.
+- Rank-deficient or conflicting constraints: eq. 13 is solved directly when it is well
+  conditioned; otherwise by the null-space method with a damped pseudo-inverse, which
+  meets the constraints in the least-squares sense (closest feasible posture) instead of
+  raising. The step is limited to ``max_step`` (radians, posture-vector norm) and the
+  result is clamped to the joint ranges; NaN can never leave ``step``.
+- CH05 (:class:`KinematicIK`) differs in exactly two ways: neighbours by joint-angle distance
+  only, and no topology term.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.linalg
+
+if TYPE_CHECKING:
+    from .database import MotionDatabase
+
+from .curves import InteractionCurves
+from .errors import DatabaseError, TargetError
+from .latent import LatentSpace, NearestSearch, nearest_in_subset
+from .posture import pose_to_vector, right_jacobian, vector_to_pose
+
+Targets = Mapping[str, "np.ndarray | list[float] | tuple[float, float, float]"]
+
+
+@dataclass
+class StepResult:
+    """Diagnostics of one :meth:`TopologyIK.step`."""
+
+    residuals: dict[str, float]  # |target - position| per constrained joint, metres
+    gli_change: float  # max |G_new - G_input| over the 10 body-curve pairs
+    neighbours: np.ndarray  # database indices of the latent space's samples
+    latent_dim: int
+    iterations: int
+    time: float  # seconds
+    constraint_rank: int = 0
+    fallback: bool = False  # the damped null-space solve was used
+    step_limited: bool = False
+    clamped: int = 0  # hinges clamped to their range
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def max_residual(self) -> float:
+        return max(self.residuals.values(), default=0.0)
+
+
+# ----------------------------------------------------------------------------- energy terms
+def topology_term(gli_jac: np.ndarray, gli: np.ndarray, gli_input: np.ndarray, w_t: float):
+    """Rows of E_t (eqs. 4-5): ``w_t (J_GLI dl + G - G_c) -> 0``; (a, n) and (a,)."""
+    return w_t * gli_jac, -w_t * (gli - gli_input)
+
+
+def continuity_term(pos_jac: np.ndarray, pos: np.ndarray, pos_input: np.ndarray, w_m: float):
+    """Rows of E_m (eqs. 6-8): ``w_m (J_pos dl + p - p_c) -> 0``; (3m, n) and (3m,)."""
+    return w_m * pos_jac, -w_m * (pos - pos_input).ravel()
+
+
+def style_term(latent: np.ndarray, n_total: int, w_s: float):
+    """Rows of E_s (eq. 9): ``w_s A (l + dl) -> 0`` with A selecting the latent unknowns.
+
+    The global unknowns (root dx, dy, dyaw) beyond ``latent.size`` carry no style.
+    """
+    n = latent.size
+    a = np.zeros((n, n_total))
+    a[:, :n] = np.eye(n) * w_s
+    return a, -w_s * latent
+
+
+def positional_constraints(jac: np.ndarray, pos: np.ndarray, targets: np.ndarray):
+    """Rows of eqs. 10-11: ``J_j dl = target_j - p_j``; (3c, n) and (3c,)."""
+    return jac.reshape(-1, jac.shape[-1]), (targets - pos).ravel()
+
+
+def solve_kkt(m: np.ndarray, b: np.ndarray, h_mat: np.ndarray, h: np.ndarray,
+              ridge: float = 1e-9, damping: float = 1e-3) -> tuple[np.ndarray, int, bool]:
+    """Minimize ||M dl - b||^2 subject to H dl = h (eq. 13). Returns (dl, rank of H, fallback).
+
+    Eq. 13 is solved directly when H has full row rank and the system is well conditioned;
+    otherwise (conflicting, redundant or unreachable targets) by the null-space method
+    with a damped pseudo-inverse, which satisfies the constraints in the least-squares
+    sense and never produces NaN.
+    """
+    n = m.shape[1]
+    mtm = m.T @ m + ridge * np.eye(n)
+    mtb = m.T @ b
+    c = h_mat.shape[0]
+    if c == 0:
+        return scipy.linalg.solve(mtm, mtb, assume_a="pos"), 0, False
+    u, s, vt = np.linalg.svd(h_mat, full_matrices=True)
+    tol = max(1e-6, 1e-8 * float(s[0]))
+    rank = int(np.sum(s > tol))
+    if rank == c and s[-1] / s[0] > 1e-4:
+        kkt = np.zeros((n + c, n + c))
+        kkt[:n, :n] = mtm
+        kkt[:n, n:] = h_mat.T
+        kkt[n:, :n] = h_mat
+        sol = np.linalg.solve(kkt, np.concatenate([mtb, h]))
+        if np.all(np.isfinite(sol)):
+            return sol[:n], rank, False
+    # Null-space method: dl = dl_p + N z; dl_p meets H dl = h as closely as possible.
+    s_r = s[:rank]
+    inv = s_r / (s_r**2 + damping**2)
+    dl_p = vt[:rank].T @ (inv * (u[:, :rank].T @ h))
+    null = vt[rank:].T
+    if null.shape[1]:
+        a = null.T @ mtm @ null
+        z = np.linalg.solve(a, null.T @ (mtb - mtm @ dl_p))
+        dl_p = dl_p + null @ z
+    return dl_p, rank, True
+
+
+# ----------------------------------------------------------------------------- kinematics
+class _Kinematics:
+    """Joint positions and their analytic Jacobians from one MuJoCo forward pass."""
+
+    def __init__(self, db: MotionDatabase) -> None:
+        ch = db.character
+        self.character = ch
+        m = ch.model
+        self.model = m
+        self.data = ch._data
+        nb = m.nbody - 1
+        point_body = np.concatenate([np.arange(1, m.nbody), m.site_bodyid]).astype(int)
+        dof_body = m.dof_bodyid.astype(int)
+        # ancestor[p, j]: dof j moves point p (its body is p's body or an ancestor of it)
+        anc = np.zeros((point_body.size, m.nv), dtype=bool)
+        for p, b in enumerate(point_body):
+            chain = set()
+            while b > 0:
+                chain.add(b)
+                b = int(m.body_parentid[b])
+            anc[p] = np.isin(dof_body, list(chain))
+        self.ancestor = anc.astype(float)
+        self.nb = nb
+        self.hinge_jnt = np.array([j for j in range(1, m.njnt)], dtype=int)
+        self.hinge_dof = m.jnt_dofadr[self.hinge_jnt].astype(int)
+
+    def forward(self, pose: np.ndarray) -> np.ndarray:
+        d = self.data
+        d.qpos[:] = pose
+        import mujoco  # local import keeps module import light
+
+        mujoco.mj_kinematics(self.model, d)
+        return np.concatenate([d.xpos[1:], d.site_xpos])
+
+    def jacobian(self, points: np.ndarray) -> np.ndarray:
+        """d points / d qvel: (P, 3, nv), after :meth:`forward`."""
+        d = self.data
+        nv = self.model.nv
+        axes = np.zeros((nv, 3))
+        anchors = np.zeros((nv, 3))
+        root_mat = d.xmat[1].reshape(3, 3)
+        axes[3:6] = root_mat.T  # body-frame angular velocity axes in world coordinates
+        anchors[3:6] = d.xpos[1]
+        axes[self.hinge_dof] = d.xaxis[self.hinge_jnt]
+        anchors[self.hinge_dof] = d.xanchor[self.hinge_jnt]
+        lever = points[:, None, :] - anchors[None, :, :]  # (P, nv, 3)
+        jac = np.cross(axes[None, :, :], lever) * self.ancestor[:, :, None]
+        jac[:, 0:3, :] = np.eye(3)[None] * 1.0  # root translation (world frame)
+        return jac.transpose(0, 2, 1)
+
+
+# ----------------------------------------------------------------------------- solvers
+class TopologyIK:
+    """Topology-aware data-driven IK (Ho, Shum, Cheung, Yuen 2013).
+
+    ``db``: the motion database; ``k``: neighbours for the latent space (paper: 50);
+    ``latent_dim``: PCA dimensions (30); ``iterations``: steps per frame (3);
+    ``w_t, w_m, w_s``: weights of the topology, continuity and style terms (1.0, 0.2, 1.0);
+    ``n_topology``: size of the GLI-nearest subset the k neighbours are chosen from;
+    ``max_step``: largest posture change per iteration (posture-vector norm, radians/metres);
+    ``tolerance``: stop iterating when every constraint is met to this (metres).
+    """
+
+    use_topology = True
+
+    def __init__(self, db: MotionDatabase, k: int = 50, latent_dim: int = 30,
+                 iterations: int = 3, *, w_t: float = 1.0, w_m: float = 0.2, w_s: float = 1.0,
+                 n_topology: int | None = None, max_step: float = 0.6,
+                 tolerance: float = 1e-4, use_tree: bool | None = None) -> None:
+        if len(db) == 0:
+            raise DatabaseError("the motion database is empty")
+        for name, value, lo in (("k", k, 2), ("latent_dim", latent_dim, 1),
+                                ("iterations", iterations, 1)):
+            if int(value) != value or value < lo:
+                raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+        for name, value in (("w_t", w_t), ("w_m", w_m), ("w_s", w_s), ("max_step", max_step)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        self.db = db
+        self.character = db.character
+        self.k = int(min(k, len(db)))
+        self.latent_dim = int(latent_dim)
+        self.iterations = int(iterations)
+        self.w_t, self.w_m, self.w_s = float(w_t), float(w_m), float(w_s)
+        self.n_topology = int(min(n_topology or max(4 * self.k, 200), len(db)))
+        self.max_step = float(max_step)
+        self.tolerance = float(tolerance)
+        self.normalized = db.scene == "basic"
+        self._kin = _Kinematics(db)
+        self._vectors = pose_to_vector(db.poses)
+        self._interaction: InteractionCurves | None = db.interaction
+        self._curve_idx = db.curves.point_indices
+        topo = db.gli if db.object_gli is None else np.hstack([db.gli, db.object_gli])
+        self._topology_features = topo
+        self._kin_search = NearestSearch(self._vectors, use_tree=use_tree)
+        self._topo_search = NearestSearch(topo, use_tree=use_tree)
+        self.last_result: StepResult | None = None
+
+    # -------------------------------------------------------------- public
+    def step(self, pose: np.ndarray, targets: Targets) -> np.ndarray:
+        """One frame: the posture nearest ``pose`` that meets ``targets`` naturally.
+
+        ``pose`` (nq,) qpos; ``targets`` maps end-effector/body names to world positions
+        (metres). Returns the new qpos; diagnostics in :attr:`last_result`.
+        """
+        t0 = time.perf_counter()
+        ch = self.character
+        pose = ch.check_pose(pose)
+        names, tpos, tidx = self._parse_targets(targets)
+        frame = self._frame_of(pose)
+        x_in = pose_to_vector(self._unplace(pose, frame))
+        points_in = self._kin.forward(pose)
+        gli_in = self._topology_values(points_in)
+
+        space = self._latent_space(x_in, gli_in)
+        latent = space.project(x_in)
+        n = space.dim
+        n_global = 3 if self.normalized else 0
+        unknowns = n + n_global
+        glob = np.zeros(3)
+        result = StepResult(residuals={}, gli_change=0.0, neighbours=space.neighbours,
+                            latent_dim=n, iterations=0, time=0.0)
+        x = space.back_project(latent)
+        current = self._place(vector_to_pose(x), frame, glob)
+        for it in range(self.iterations):
+            points = self._kin.forward(current)
+            if tidx.size and it > 0:
+                err = np.linalg.norm(points[tidx] - tpos, axis=1)
+                if np.all(err < self.tolerance):
+                    break
+            jac_l = self._latent_jacobian(points, space, x, frame, glob, n_global)
+            blocks_m, blocks_b = [], []
+            if self.use_topology and self.w_t > 0:
+                gli, gli_jac = self._topology_linearization(points, jac_l)
+                a, b = topology_term(gli_jac, gli, gli_in, self.w_t)
+                blocks_m.append(a)
+                blocks_b.append(b)
+            a, b = continuity_term(jac_l.reshape(-1, unknowns), points, points_in, self.w_m)
+            blocks_m.append(a)
+            blocks_b.append(b)
+            a, b = style_term(latent, unknowns, self.w_s)
+            blocks_m.append(a)
+            blocks_b.append(b)
+            h_mat, h = positional_constraints(jac_l[tidx], points[tidx], tpos)
+            dl, rank, fallback = solve_kkt(np.vstack(blocks_m), np.concatenate(blocks_b), h_mat, h)
+            result.constraint_rank, result.fallback = rank, result.fallback or fallback
+            dx = space.basis @ dl[:n]
+            size = float(np.sqrt(dx @ dx + dl[n:] @ dl[n:]))
+            if not np.isfinite(size):
+                result.notes.append("non-finite step discarded")
+                break
+            if size > self.max_step:
+                dl *= self.max_step / size
+                result.step_limited = True
+            latent = latent + dl[:n]
+            glob = glob + dl[n:]
+            x = space.back_project(latent)
+            candidate = self._place(vector_to_pose(x), frame, glob)
+            clipped = ch.clip_to_ranges(candidate)
+            result.clamped = int(np.count_nonzero(clipped != candidate))
+            current = clipped
+            result.iterations = it + 1
+        points = self._kin.forward(current)
+        result.residuals = {nm: float(np.linalg.norm(points[i] - t))
+                            for nm, i, t in zip(names, tidx, tpos, strict=True)}
+        gli_out = self._topology_values(points)
+        result.gli_change = float(np.max(np.abs(gli_out[:10] - gli_in[:10])))
+        result.time = time.perf_counter() - t0
+        self.last_result = result
+        return current
+
+    # -------------------------------------------------------------- pieces
+    def _parse_targets(self, targets: Targets):
+        if not isinstance(targets, Mapping):
+            raise TargetError("targets must be a mapping of joint name -> (x, y, z)")
+        names, pos, idx = [], [], []
+        for name, value in targets.items():
+            try:
+                i = self.character.point_index(name)
+            except KeyError:
+                raise TargetError(
+                    f"unknown target joint {name!r}; use a site ({', '.join(self.character.site_names)}) "
+                    "or a body name"
+                ) from None
+            try:
+                p = np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise TargetError(f"target {name!r} is not numeric: {value!r}") from None
+            if p.shape != (3,):
+                raise TargetError(f"target {name!r} must be 3 numbers (x, y, z), got shape {p.shape}")
+            if not np.all(np.isfinite(p)):
+                raise TargetError(f"target {name!r} has a non-finite coordinate: {p.tolist()}")
+            names.append(name)
+            pos.append(p)
+            idx.append(i)
+        return names, np.array(pos).reshape(-1, 3), np.array(idx, dtype=int)
+
+    def _frame_of(self, pose: np.ndarray) -> tuple[float, float, float]:
+        """The normalization frame (x, y, yaw) of a pose; identity in object scenes."""
+        if not self.normalized:
+            return (0.0, 0.0, 0.0)
+        return (float(pose[0]), float(pose[1]), self.character.heading(pose))
+
+    def _unplace(self, pose: np.ndarray, frame) -> np.ndarray:
+        return self.character.normalize(pose) if self.normalized else pose
+
+    def _place(self, pose_n: np.ndarray, frame, glob: np.ndarray) -> np.ndarray:
+        if not self.normalized:
+            return pose_n
+        x0, y0, yaw0 = frame
+        return self.character.place(pose_n, (x0 + glob[0], y0 + glob[1]), yaw0 + glob[2])
+
+    def _topology_values(self, points: np.ndarray) -> np.ndarray:
+        g = self.db.curves.gli_vector(points)
+        if self._interaction is not None:
+            g = np.concatenate([g, self._interaction.gli_vector(points)])
+        return g
+
+    def _latent_space(self, x_in: np.ndarray, gli_in: np.ndarray) -> LatentSpace:
+        if self.use_topology:
+            subset = self._topo_search.query(gli_in, self.n_topology)
+            idx = nearest_in_subset(self._vectors, subset, x_in, self.k)
+        else:
+            idx = self._kin_search.query(x_in, self.k)
+        return LatentSpace.from_samples(self._vectors[idx], idx, self.latent_dim)
+
+    def _latent_jacobian(self, points, space: LatentSpace, x, frame, glob, n_global) -> np.ndarray:
+        """d points / d (latent, global): (P, 3, n + n_global)."""
+        jq = self._kin.jacobian(points)  # (P, 3, nv) w.r.t. qvel
+        yaw = frame[2] + (glob[2] if n_global else 0.0)
+        c, s = np.cos(yaw), np.sin(yaw)
+        # posture-vector root position is in the normalized frame; rotation via J_r
+        jq[:, :, 0:3] = jq[:, :, 0:3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        jq[:, :, 3:6] = jq[:, :, 3:6] @ right_jacobian(x[3:6])
+        jl = jq @ space.basis  # (P, 3, n)
+        if not n_global:
+            return jl
+        root = points[0]
+        g = np.zeros((points.shape[0], 3, 3))
+        g[:, 0, 0] = 1.0
+        g[:, 1, 1] = 1.0
+        g[:, 0, 2] = -(points[:, 1] - root[1])  # e_z x (p - root)
+        g[:, 1, 2] = points[:, 0] - root[0]
+        return np.concatenate([jl, g], axis=2)
+
+    def _topology_linearization(self, points: np.ndarray, jac_l: np.ndarray):
+        """GLI values and their Jacobian w.r.t. the unknowns (a, n)."""
+        verts_jac = jac_l[self._curve_idx]  # (V, 3, n)
+        if self._interaction is None:
+            g, dg = self.db.curves.plan.value_and_jacobian(self.db.curves.vertices(points))
+        else:
+            body = self.db.curves.plan.value_and_jacobian(self.db.curves.vertices(points))
+            inter = self._interaction.plan.value_and_jacobian(
+                self._interaction.all_vertices(points))
+            nvb = self._curve_idx.size
+            g = np.concatenate([body[0], inter[0]])
+            dg = np.concatenate([body[1], inter[1][:, :nvb]], axis=0)
+        jac = dg.reshape(dg.shape[0], -1) @ verts_jac.reshape(-1, verts_jac.shape[-1])
+        return g, jac
+
+
+class KinematicIK(TopologyIK):
+    """The CH05 baseline (Chai & Hodgins 2005) on the same pipeline: neighbours by
+    joint-angle distance only and no topology term; everything else is shared."""
+
+    use_topology = False
