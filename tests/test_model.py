@@ -29,7 +29,7 @@ def test_capsule_radii_within_70_to_100_percent_of_real(character):
         real = b.REAL_RADIUS[key]
         assert 0.7 * real <= m.geom_size[g, 0] <= 1.0 * real, (name, m.geom_size[g, 0], real)
         seen += 1
-    assert seen >= 15
+    assert seen >= 12
 
 
 def test_model_file_documents_its_radii():

@@ -5,6 +5,15 @@
 
 from __future__ import annotations
 
+import os as _os
+import sys as _sys
+
+if "numpy" not in _sys.modules:
+    # Each IK frame solves many small (30-60 wide) linear systems: threaded BLAS is slower
+    # there and collapses when cores are busy. Users who set these variables keep theirs.
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        _os.environ.setdefault(_var, "1")
+
 from .audit import ContactAudit
 from .character import Character
 from .errors import TopoIKError

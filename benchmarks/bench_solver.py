@@ -1,0 +1,184 @@
+"""Solver benchmarks: frame time, scaling and accuracy (issue: the solver).
+
+    python benchmarks/bench_solver.py [--quick] [--out benchmarks/results/solver.json]
+
+1. Frame time: median and p90 per ``step`` of TopologyIK and KinematicIK (CH05) on the same
+   drag, in one run, for database sizes 170, 331 and 1400 (paper Table 2), K=50, n=30,
+   3 iterations, 3 targets (both feet pinned, the right hand dragged), one core.
+2. Scaling: jittered copies of the real database at 10k, 100k and 1M postures.
+3. Accuracy (paper section 8 protocol): database from some CMU clips, held-out clips'
+   end effectors (head, hands, feet) as targets; mean joint-position error for both solvers.
+
+Real CMU mocap is read from ../shared/data/cmu (relative to the repository); the script
+stops with a message when it is absent.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"  # "on one core"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+CMU = REPO.parent / "shared" / "data" / "cmu" / "asfamc"
+
+from topoik_robot import Character, KinematicIK, MotionDatabase, TopologyIK  # noqa: E402
+
+TRAIN = {"13": ["13_29", "13_30", "13_31", "13_17"], "19": ["19_15"], "143": ["143_35"],
+         "135": ["135_06"], "02": ["02_07", "02_01"], "93": ["93_04", "93_05"],
+         "05": ["05_01"], "06": ["06_02"], "10": ["10_01"], "118": ["118_01"],
+         "124": ["124_01"], "64": ["64_05"], "09": ["09_06"]}
+HELD_OUT = {"93": ["93_08"], "05": ["05_11"], "64": ["64_01"], "131": ["131_04"],
+            "07": ["07_05"]}
+
+
+def clip_db(clips: dict[str, list[str]], ch: Character, subsample: int) -> MotionDatabase:
+    dbs = []
+    for subject, names in clips.items():
+        asf = CMU / subject / f"{subject}.asf"
+        dbs.append(MotionDatabase.from_asf_amc(asf, [CMU / subject / f"{n}.amc" for n in names],
+                                               ch, subsample=subsample, progress=False))
+    poses = np.concatenate([d.poses for d in dbs])
+    return MotionDatabase.from_poses(poses, ch)
+
+
+def drag(db: MotionDatabase, frames: int):
+    """Both feet pinned, the right hand swept in a loop in front of the body."""
+    ch = db.character
+    start = db.poses[len(db) // 2].copy()
+    lf, rf, rh = (ch.site_position(start, n) for n in ("lfoot", "rfoot", "rhand"))
+    t = np.linspace(0, 2 * np.pi, frames)
+    path = rh + np.stack([0.15 * np.sin(t), -0.25 * np.sin(t / 2), 0.2 * (1 - np.cos(t))], 1)
+    return start, [{"lfoot": lf, "rfoot": rf, "rhand": p} for p in path]
+
+
+def time_method(ik, start, targets) -> tuple[np.ndarray, float]:
+    pose = start.copy()
+    times, err = [], []
+    for tg in targets[:10]:  # warm-up
+        pose = ik.step(pose, tg)
+    pose = start.copy()
+    for tg in targets:
+        t0 = time.perf_counter()
+        pose = ik.step(pose, tg)
+        times.append(time.perf_counter() - t0)
+        err.append(ik.last_result.max_residual)
+    return np.array(times), float(np.median(err))
+
+
+def frame_time(db_full: MotionDatabase, sizes, frames: int) -> list[dict]:
+    rng = np.random.default_rng(0)
+    rows = []
+    for size in sizes:
+        idx = np.sort(rng.choice(len(db_full), size=min(size, len(db_full)), replace=False))
+        db = db_full.subset(idx)
+        start, targets = drag(db, frames)
+        row = {"db_size": len(db)}
+        for name, cls in (("topology", TopologyIK), ("kinematic", KinematicIK)):
+            times, err = time_method(cls(db), start, targets)
+            row[name] = {"median_ms": 1e3 * float(np.median(times)),
+                         "p90_ms": 1e3 * float(np.percentile(times, 90)),
+                         "median_residual_m": err}
+        row["ratio"] = row["topology"]["median_ms"] / row["kinematic"]["median_ms"]
+        rows.append(row)
+        print(f"  DB {len(db):6d}: topology {row['topology']['median_ms']:.3f} ms "
+              f"(p90 {row['topology']['p90_ms']:.3f}), CH05 {row['kinematic']['median_ms']:.3f} ms "
+              f"(p90 {row['kinematic']['p90_ms']:.3f}), ratio {row['ratio']:.3f}", flush=True)
+    return rows
+
+
+def scaling(db: MotionDatabase, sizes, frames: int) -> list[dict]:
+    rng = np.random.default_rng(1)
+    ch = db.character
+    rows = []
+    start, targets = drag(db, frames)
+    for size in sizes:
+        reps = int(np.ceil(size / len(db)))
+        poses = np.tile(db.poses, (reps, 1))[:size].copy()
+        poses[:, ch.hinge_qpos] += rng.normal(0, 0.02, (size, ch.hinge_qpos.size))
+        poses = ch.clip_to_ranges(poses)
+        t0 = time.perf_counter()
+        big = MotionDatabase.from_poses(poses, ch, filter_threshold=None)
+        build = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ik = TopologyIK(big)
+        index = time.perf_counter() - t0
+        times, _ = time_method(ik, start, targets)
+        rows.append({"db_size": size, "median_ms": 1e3 * float(np.median(times)),
+                     "p90_ms": 1e3 * float(np.percentile(times, 90)),
+                     "build_s": build, "index_s": index, "kd_tree": ik._topo_search.use_tree})
+        print(f"  DB {size:8d}: topology {rows[-1]['median_ms']:.3f} ms (p90 "
+              f"{rows[-1]['p90_ms']:.3f}), build {build:.1f} s, index {index:.2f} s", flush=True)
+    return rows
+
+
+def accuracy(train: MotionDatabase, test_poses: np.ndarray, frames: int) -> dict:
+    """Constrain held-out postures' end effectors; mean joint-position error (m)."""
+    ch = train.character
+    eff = ("head", "lhand", "rhand", "lfoot", "rfoot")
+    rng = np.random.default_rng(2)
+    pick = rng.choice(len(test_poses), size=min(60, len(test_poses)), replace=False)
+    out = {}
+    for name, cls in (("topology", TopologyIK), ("kinematic", KinematicIK)):
+        ik = cls(train)
+        errors = []
+        for i in pick:
+            truth = ch.normalize(test_poses[i])
+            targets = {e: ch.site_position(truth, e) for e in eff}
+            # start from the database posture nearest to the truth's end effectors
+            pose = train.poses[int(np.argmin(np.linalg.norm(
+                train.points[:, [ch.point_index(e) for e in eff]]
+                - np.array([targets[e] for e in eff]), axis=(1, 2))))].copy()
+            for _ in range(frames):
+                pose = ik.step(pose, targets)
+            errors.append(float(np.mean(np.linalg.norm(ch.points(pose) - ch.points(truth), axis=1))))
+        out[name] = {"mean_joint_error_m": float(np.mean(errors)),
+                     "median_joint_error_m": float(np.median(errors)), "n": len(errors)}
+        print(f"  {name:9s}: mean joint-position error {100 * np.mean(errors):.2f} cm "
+              f"over {len(errors)} held-out postures", flush=True)
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer frames and no 1M database")
+    parser.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "solver.json"))
+    args = parser.parse_args()
+    if not CMU.is_dir():
+        print(f"CMU mocap not found at {CMU}; nothing to measure")
+        return 1
+    ch = Character()
+    frames = 100 if args.quick else 300
+    print("building the real-mocap database ...", flush=True)
+    db = clip_db(TRAIN, ch, subsample=4)
+    print(f"  {len(db)} postures after filtering")
+    results = {"machine": os.uname().machine, "cpu_threads": 1}
+    print("frame time (paper Table 2 sizes):")
+    results["frame_time"] = frame_time(db, (170, 331, 1400), frames)
+    print("scaling (jittered copies):")
+    results["scaling"] = scaling(db, (10_000, 100_000) if args.quick else
+                                 (10_000, 100_000, 1_000_000), frames // 2)
+    print("accuracy (held-out clips):")
+    held = clip_db(HELD_OUT, ch, subsample=8)
+    results["accuracy"] = accuracy(db, held.poses, frames=8)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps(results, indent=2))
+    os.replace(tmp, out)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

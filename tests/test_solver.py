@@ -1,0 +1,135 @@
+import numpy as np
+import pytest
+
+from topoik_robot import KinematicIK, MotionDatabase, TopologyIK
+from topoik_robot.errors import DatabaseError, PoseError, TargetError
+from topoik_robot.solver import _Kinematics, solve_kkt
+
+FEET_HAND = ("lfoot", "rfoot", "rhand")
+
+
+@pytest.fixture(scope="module")
+def db(character):
+    """Real mocap when present (two CMU clips, every 8th frame), else the embedded default."""
+    from conftest import CMU
+
+    if (CMU / "asfamc" / "13").is_dir():
+        d = CMU / "asfamc" / "13"
+        return MotionDatabase.from_asf_amc(d / "13.asf", [d / "13_29.amc", d / "13_17.amc"],
+                                           character, subsample=8, progress=False)
+    return MotionDatabase.default("basic")
+
+
+def _targets(character, pose, names=FEET_HAND, offset=None):
+    out = {n: character.site_position(pose, n) for n in names}
+    if offset is not None:
+        out["rhand"] = out["rhand"] + offset
+    return out
+
+
+def test_reaches_targets_taken_from_database_postures(db, character):
+    ik = TopologyIK(db)
+    rng = np.random.default_rng(0)
+    for i in rng.choice(len(db), size=6, replace=False):
+        goal = db.poses[i]
+        targets = _targets(character, goal)
+        pose = db.poses[(i + 7) % len(db)].copy()
+        for _ in range(6):
+            pose = ik.step(pose, targets)
+        assert ik.last_result.max_residual < 0.01, (i, ik.last_result.residuals)
+        assert character.within_ranges(pose)
+
+
+def test_small_target_moves_give_small_posture_changes(db, character):
+    ik = TopologyIK(db)
+    pose = db.poses[len(db) // 3].copy()
+    base = _targets(character, pose)
+    for _ in range(3):
+        pose = ik.step(pose, base)
+    prev = character.points(pose)
+    for k in range(1, 15):
+        pose = ik.step(pose, _targets(character, db.poses[len(db) // 3], offset=[0.004 * k, 0, 0]))
+        pts = character.points(pose)
+        assert np.max(np.linalg.norm(pts - prev, axis=1)) < 0.05
+        prev = pts
+
+
+def test_deterministic(db, character):
+    pose = db.poses[5]
+    targets = _targets(character, db.poses[40])
+    a = TopologyIK(db).step(pose, targets)
+    b = TopologyIK(db).step(pose, targets)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_baseline_differs_only_by_neighbours_and_topology_term(db, character):
+    """TopologyIK without the topology term and with the whole database as the GLI subset
+    chooses the same neighbours as CH05, and then must give the very same posture."""
+    pose = db.poses[11]
+    targets = _targets(character, db.poses[90])
+    same = TopologyIK(db, w_t=0.0, n_topology=len(db))
+    base = KinematicIK(db)
+    np.testing.assert_allclose(same.step(pose, targets), base.step(pose, targets), atol=1e-10)
+    np.testing.assert_array_equal(np.sort(same.last_result.neighbours),
+                                  np.sort(base.last_result.neighbours))
+
+
+def test_unreachable_and_conflicting_targets_degrade_gracefully(db, character):
+    ik = TopologyIK(db)
+    pose = db.poses[0]
+    far = {"rhand": np.array([8.0, -3.0, 5.0]), "lfoot": character.site_position(pose, "lfoot")}
+    conflict = {"lhand": np.array([0.0, 2.0, 1.0]), "rhand": np.array([0.0, -2.0, 1.0]),
+                "head": np.array([0.0, 0.0, 0.2])}
+    for targets in (far, conflict):
+        q = pose.copy()
+        for _ in range(4):
+            q = ik.step(q, targets)
+            assert np.all(np.isfinite(q))
+            assert character.within_ranges(q)
+        assert ik.last_result.max_residual > 0.1  # honest: it could not get there
+    # an unconstrained step is fine too
+    assert np.all(np.isfinite(ik.step(pose, {})))
+
+
+def test_bad_input_raises_typed_errors(db, character):
+    ik = TopologyIK(db)
+    pose = db.poses[0]
+    with pytest.raises(TargetError, match="nose"):
+        ik.step(pose, {"nose": [0, 0, 1]})
+    with pytest.raises(TargetError, match="non-finite"):
+        ik.step(pose, {"rhand": [np.nan, 0, 1]})
+    with pytest.raises(TargetError, match="3 numbers"):
+        ik.step(pose, {"rhand": [0, 1]})
+    with pytest.raises(PoseError):
+        ik.step(pose[:-1], {})
+    with pytest.raises(DatabaseError):
+        TopologyIK(db.subset(np.array([], dtype=int)))
+    with pytest.raises(ValueError):
+        TopologyIK(db, k=0)
+
+
+def test_solver_jacobian_matches_mujoco(db, character):
+    kin = _Kinematics(db)
+    pose = db.poses[3]
+    pts = kin.forward(pose)
+    jac = kin.jacobian(pts)
+    ref = character.point_jacobian(pose)
+    np.testing.assert_allclose(jac, ref, atol=1e-9)
+
+
+def test_kkt_solution_meets_constraints_and_minimizes_energy():
+    rng = np.random.default_rng(5)
+    m, b = rng.normal(size=(40, 12)), rng.normal(size=40)
+    h_mat, h = rng.normal(size=(4, 12)), rng.normal(size=4)
+    dl, rank, fallback = solve_kkt(m, b, h_mat, h)
+    assert rank == 4 and not fallback
+    np.testing.assert_allclose(h_mat @ dl, h, atol=1e-9)
+    # any feasible perturbation (in the null space of H) does not lower the energy
+    null = np.linalg.svd(h_mat)[2][4:].T
+    e0 = np.sum((m @ dl - b) ** 2)
+    for _ in range(10):
+        assert np.sum((m @ (dl + null @ rng.normal(size=8) * 1e-2) - b) ** 2) >= e0 - 1e-12
+    # duplicated (rank-deficient) constraints: same answer via the fallback
+    dl2, rank2, fallback2 = solve_kkt(m, b, np.vstack([h_mat, h_mat[:1]]), np.r_[h, h[:1]])
+    assert rank2 == 4 and fallback2
+    np.testing.assert_allclose(dl2, dl, atol=1e-5)
