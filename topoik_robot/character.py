@@ -11,6 +11,7 @@ when a site has it (``lhand`` is the hand's end effector) and to the body origin
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -231,8 +232,17 @@ class Character:
         Works on (nq,) or (B, nq); the root height and tilt are kept.
         """
         q = np.array(pose, dtype=float, copy=True)
-        single = q.ndim == 1
-        q2 = q[None] if single else q
+        if q.ndim == 1:  # the per-frame path: scalar math beats array overhead
+            w, x, y, z = (float(v) for v in q[3:7])
+            yaw = math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+            c, s = math.cos(-yaw / 2), math.sin(-yaw / 2)
+            r = (c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w)
+            norm = math.sqrt(sum(v * v for v in r))
+            q[3:7] = [v / norm for v in r]
+            q[0:2] = 0.0
+            return q
+        single = False
+        q2 = q
         w, x, y, z = q2[:, 3], q2[:, 4], q2[:, 5], q2[:, 6]
         yaw = np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
         # q_new = q_z(-yaw) * q

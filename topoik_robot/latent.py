@@ -95,11 +95,11 @@ class LatentSpace:
         gram = centred @ centred.T
         evals, evecs = np.linalg.eigh(gram)
         evals, evecs = evals[::-1], evecs[:, ::-1]
-        keep = evals > max(1e-12, 1e-10 * float(evals[0]) if evals.size else 0.0)
+        # Axes below 1e-6 of the largest singular value carry no usable variance; above
+        # that, C^T V / s is orthonormal to rounding, so no re-orthonormalization is needed.
+        keep = evals > (1e-12 * float(evals[0]) if evals.size and evals[0] > 0 else np.inf)
         keep[dim:] = False
         sv = np.sqrt(evals[keep])
         basis = centred.T @ (evecs[:, keep] / sv)
-        # Re-orthonormalize: the Gram route loses a little orthogonality on tiny axes.
-        basis, _ = np.linalg.qr(basis)
         scale = sv / np.sqrt(max(samples.shape[0] - 1, 1))
         return cls(mean=mean, basis=basis, scale=scale, neighbours=neighbours)

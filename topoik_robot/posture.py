@@ -9,12 +9,19 @@ Its dimension equals MuJoCo's velocity space, and :func:`velocity_jacobian` maps
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
 def quat_to_rotvec(quat: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) w x y z -> rotation vectors (..., 3), radians."""
     q = np.asarray(quat, dtype=float)
+    if q.ndim == 1:  # per-frame path
+        w, x, y, z = (float(v) for v in (-q if q[0] < 0 else q))
+        s = math.sqrt(x * x + y * y + z * z)
+        k = 2.0 * math.atan2(s, w) / s if s > 1e-12 else 2.0 / max(w, 1e-12)
+        return np.array([x * k, y * k, z * k])
     q = np.where(q[..., :1] < 0, -q, q)  # shortest rotation
     w = np.clip(q[..., 0], -1.0, 1.0)
     v = q[..., 1:]
@@ -28,6 +35,11 @@ def quat_to_rotvec(quat: np.ndarray) -> np.ndarray:
 def rotvec_to_quat(rotvec: np.ndarray) -> np.ndarray:
     """Rotation vectors (..., 3) radians -> unit quaternions (..., 4) w x y z."""
     r = np.asarray(rotvec, dtype=float)
+    if r.ndim == 1:  # per-frame path
+        x, y, z = (float(v) for v in r)
+        a = math.sqrt(x * x + y * y + z * z)
+        k = math.sin(0.5 * a) / a if a > 1e-12 else 0.5 - a * a / 48.0
+        return np.array([math.cos(0.5 * a), x * k, y * k, z * k])
     angle = np.linalg.norm(r, axis=-1)
     half = 0.5 * angle
     # sin(half) / angle -> 1/2 as angle -> 0

@@ -15,7 +15,10 @@ that returns its rows:
 Choices where the paper is silent or fragile (documented in the README):
 
 - Jacobians are analytic: joint-position Jacobians from MuJoCo's kinematics (joint axes and
-  anchors), chained with the PCA basis; the GLI derivative is analytic (gli.py).
+  anchors), chained with the PCA basis; the GLI derivative is analytic (gli.py). The
+  GLI is evaluated once per frame, with its derivative w.r.t. the curve vertices: the
+  values drive the neighbour search and, to first order in the vertex motion, the
+  topology term of every iteration (positions are re-linearized every iteration).
 - The changes in E_t and E_m are measured from the frame's input posture, so the projection
   of the input onto the latent space is charged as a change too.
 - Root horizontal position and heading: normalized out of the "basic" database, so three
@@ -39,7 +42,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.linalg
 
 if TYPE_CHECKING:
     from .database import MotionDatabase
@@ -57,7 +59,6 @@ class StepResult:
     """Diagnostics of one :meth:`TopologyIK.step`."""
 
     residuals: dict[str, float]  # |target - position| per constrained joint, metres
-    gli_change: float  # max |G_new - G_input| over the 10 body-curve pairs
     neighbours: np.ndarray  # database indices of the latent space's samples
     latent_dim: int
     iterations: int
@@ -66,7 +67,18 @@ class StepResult:
     fallback: bool = False  # the damped null-space solve was used
     step_limited: bool = False
     clamped: int = 0  # hinges clamped to their range
+    _gli_change: float = 0.0
     notes: list[str] = field(default_factory=list)
+    _gli_probe: tuple | None = field(default=None, repr=False)
+
+    @property
+    def gli_change(self) -> float:
+        """max |G_new - G_input| over the 10 body-curve pairs (computed on first access)."""
+        if self._gli_probe is not None:
+            curves, points, gli_in = self._gli_probe
+            self._gli_change = float(np.max(np.abs(curves.gli_vector(points) - gli_in)))
+            self._gli_probe = None
+        return self._gli_change
 
     @property
     def max_residual(self) -> float:
@@ -104,41 +116,35 @@ def positional_constraints(jac: np.ndarray, pos: np.ndarray, targets: np.ndarray
 
 
 def solve_kkt(m: np.ndarray, b: np.ndarray, h_mat: np.ndarray, h: np.ndarray,
-              ridge: float = 1e-9, damping: float = 1e-3) -> tuple[np.ndarray, int, bool]:
-    """Minimize ||M dl - b||^2 subject to H dl = h (eq. 13). Returns (dl, rank of H, fallback).
+              ridge: float = 1e-9, damping: float = 1e-6) -> tuple[np.ndarray, int, bool]:
+    """Minimize ||M dl - b||^2 subject to H dl = h: the KKT system of eq. 13.
 
-    Eq. 13 is solved directly when H has full row rank and the system is well conditioned;
-    otherwise (conflicting, redundant or unreachable targets) by the null-space method
-    with a damped pseudo-inverse, which satisfies the constraints in the least-squares
-    sense and never produces NaN.
+    Solved by its Schur complement: with Q = M^T M, ``S lambda = H Q^-1 M^T b - h`` and
+    ``dl = Q^-1 (M^T b - H^T lambda)``, the same solution as the full (n + c) system for a
+    fraction of the work. When S is singular (redundant, conflicting or unreachable
+    targets) it is damped, ``(S + damping * trace(S) / c * I) lambda = ...``: the step then
+    meets the constraints as closely as the energy allows (closest feasible posture)
+    instead of raising or returning NaN. Returns (dl, numerical rank of H, fallback used).
     """
     n = m.shape[1]
-    mtm = m.T @ m + ridge * np.eye(n)
+    q = m.T @ m
+    q.flat[:: n + 1] += ridge
     mtb = m.T @ b
     c = h_mat.shape[0]
     if c == 0:
-        return scipy.linalg.solve(mtm, mtb, assume_a="pos"), 0, False
-    u, s, vt = np.linalg.svd(h_mat, full_matrices=True)
-    tol = max(1e-6, 1e-8 * float(s[0]))
-    rank = int(np.sum(s > tol))
-    if rank == c and s[-1] / s[0] > 1e-4:
-        kkt = np.zeros((n + c, n + c))
-        kkt[:n, :n] = mtm
-        kkt[:n, n:] = h_mat.T
-        kkt[n:, :n] = h_mat
-        sol = np.linalg.solve(kkt, np.concatenate([mtb, h]))
-        if np.all(np.isfinite(sol)):
-            return sol[:n], rank, False
-    # Null-space method: dl = dl_p + N z; dl_p meets H dl = h as closely as possible.
-    s_r = s[:rank]
-    inv = s_r / (s_r**2 + damping**2)
-    dl_p = vt[:rank].T @ (inv * (u[:, :rank].T @ h))
-    null = vt[rank:].T
-    if null.shape[1]:
-        a = null.T @ mtm @ null
-        z = np.linalg.solve(a, null.T @ (mtb - mtm @ dl_p))
-        dl_p = dl_p + null @ z
-    return dl_p, rank, True
+        return np.linalg.solve(q, mtb), 0, False
+    sol = np.linalg.solve(q, np.column_stack([mtb, h_mat.T]))
+    y0, y = sol[:, 0], sol[:, 1:]
+    schur = h_mat @ y
+    schur = 0.5 * (schur + schur.T)
+    evals = np.linalg.eigvalsh(schur)
+    top = max(float(evals[-1]), 1e-300)
+    rank = int(np.sum(evals > 1e-8 * top))
+    fallback = rank < c or evals[0] < 1e-6 * top
+    if fallback:
+        schur.flat[:: c + 1] += damping * float(np.trace(schur)) / c
+    lam = np.linalg.solve(schur, h_mat @ y0 - h)
+    return y0 - y @ lam, rank, bool(fallback)
 
 
 # ----------------------------------------------------------------------------- kinematics
@@ -176,20 +182,35 @@ class _Kinematics:
         return np.concatenate([d.xpos[1:], d.site_xpos])
 
     def jacobian(self, points: np.ndarray) -> np.ndarray:
-        """d points / d qvel: (P, 3, nv), after :meth:`forward`."""
+        """d points / d qvel: (P, 3, nv), after :meth:`forward`.
+
+        Rotational dof j with world axis a_j through anchor o_j moves point p (when its body
+        is an ancestor of p's) by ``a_j x (p - o_j) = a_j x p - a_j x o_j``: written as outer
+        products, all points and dofs in a few array operations.
+        """
         d = self.data
         nv = self.model.nv
-        axes = np.zeros((nv, 3))
-        anchors = np.zeros((nv, 3))
-        root_mat = d.xmat[1].reshape(3, 3)
-        axes[3:6] = root_mat.T  # body-frame angular velocity axes in world coordinates
+        axes = np.empty((nv, 3))
+        anchors = np.empty((nv, 3))
+        axes[0:3] = 0.0
+        anchors[0:3] = 0.0
+        axes[3:6] = d.xmat[1].reshape(3, 3).T  # body-frame angular axes, world coordinates
         anchors[3:6] = d.xpos[1]
         axes[self.hinge_dof] = d.xaxis[self.hinge_jnt]
         anchors[self.hinge_dof] = d.xanchor[self.hinge_jnt]
-        lever = points[:, None, :] - anchors[None, :, :]  # (P, nv, 3)
-        jac = np.cross(axes[None, :, :], lever) * self.ancestor[:, :, None]
-        jac[:, 0:3, :] = np.eye(3)[None] * 1.0  # root translation (world frame)
-        return jac.transpose(0, 2, 1)
+        ao = np.empty((nv, 3))  # axes x anchors (np.cross is slow on small arrays)
+        ao[:, 0] = axes[:, 1] * anchors[:, 2] - axes[:, 2] * anchors[:, 1]
+        ao[:, 1] = axes[:, 2] * anchors[:, 0] - axes[:, 0] * anchors[:, 2]
+        ao[:, 2] = axes[:, 0] * anchors[:, 1] - axes[:, 1] * anchors[:, 0]
+        px, py, pz = points[:, 0:1], points[:, 1:2], points[:, 2:3]
+        ax, ay, az = axes[:, 0], axes[:, 1], axes[:, 2]
+        jac = np.empty((points.shape[0], 3, nv))
+        jac[:, 0, :] = ay * pz - az * py - ao[:, 0]
+        jac[:, 1, :] = az * px - ax * pz - ao[:, 1]
+        jac[:, 2, :] = ax * py - ay * px - ao[:, 2]
+        jac *= self.ancestor[:, None, :]
+        jac[:, :, 0:3] = np.eye(3)  # root translation, world frame
+        return jac
 
 
 # ----------------------------------------------------------------------------- solvers
@@ -253,7 +274,13 @@ class TopologyIK:
         frame = self._frame_of(pose)
         x_in = pose_to_vector(self._unplace(pose, frame))
         points_in = self._kin.forward(pose)
-        gli_in = self._topology_values(points_in)
+        if self.use_topology:
+            # One GLI evaluation per frame: values for the search (eqs. 2-3) and the vertex
+            # derivative for the topology term's first-order model around the input.
+            gli_in, dgli_dv = self._gli_with_derivative(points_in)
+            verts_in = points_in[self._curve_idx]
+        else:
+            gli_in = None
 
         space = self._latent_space(x_in, gli_in)
         latent = space.project(x_in)
@@ -261,7 +288,7 @@ class TopologyIK:
         n_global = 3 if self.normalized else 0
         unknowns = n + n_global
         glob = np.zeros(3)
-        result = StepResult(residuals={}, gli_change=0.0, neighbours=space.neighbours,
+        result = StepResult(residuals={}, neighbours=space.neighbours,
                             latent_dim=n, iterations=0, time=0.0)
         x = space.back_project(latent)
         current = self._place(vector_to_pose(x), frame, glob)
@@ -274,7 +301,9 @@ class TopologyIK:
             jac_l = self._latent_jacobian(points, space, x, frame, glob, n_global)
             blocks_m, blocks_b = [], []
             if self.use_topology and self.w_t > 0:
-                gli, gli_jac = self._topology_linearization(points, jac_l)
+                verts = points[self._curve_idx]
+                gli = gli_in + dgli_dv @ (verts - verts_in).ravel()
+                gli_jac = dgli_dv @ jac_l[self._curve_idx].reshape(-1, unknowns)
                 a, b = topology_term(gli_jac, gli, gli_in, self.w_t)
                 blocks_m.append(a)
                 blocks_b.append(b)
@@ -306,8 +335,8 @@ class TopologyIK:
         points = self._kin.forward(current)
         result.residuals = {nm: float(np.linalg.norm(points[i] - t))
                             for nm, i, t in zip(names, tidx, tpos, strict=True)}
-        gli_out = self._topology_values(points)
-        result.gli_change = float(np.max(np.abs(gli_out[:10] - gli_in[:10])))
+        gli_ref = gli_in[:10] if gli_in is not None else self.db.curves.gli_vector(points_in)
+        result._gli_probe = (self.db.curves, points, gli_ref)
         result.time = time.perf_counter() - t0
         self.last_result = result
         return current
@@ -353,12 +382,6 @@ class TopologyIK:
         x0, y0, yaw0 = frame
         return self.character.place(pose_n, (x0 + glob[0], y0 + glob[1]), yaw0 + glob[2])
 
-    def _topology_values(self, points: np.ndarray) -> np.ndarray:
-        g = self.db.curves.gli_vector(points)
-        if self._interaction is not None:
-            g = np.concatenate([g, self._interaction.gli_vector(points)])
-        return g
-
     def _latent_space(self, x_in: np.ndarray, gli_in: np.ndarray) -> LatentSpace:
         if self.use_topology:
             subset = self._topo_search.query(gli_in, self.n_topology)
@@ -386,20 +409,18 @@ class TopologyIK:
         g[:, 1, 2] = points[:, 0] - root[0]
         return np.concatenate([jl, g], axis=2)
 
-    def _topology_linearization(self, points: np.ndarray, jac_l: np.ndarray):
-        """GLI values and their Jacobian w.r.t. the unknowns (a, n)."""
-        verts_jac = jac_l[self._curve_idx]  # (V, 3, n)
-        if self._interaction is None:
-            g, dg = self.db.curves.plan.value_and_jacobian(self.db.curves.vertices(points))
-        else:
-            body = self.db.curves.plan.value_and_jacobian(self.db.curves.vertices(points))
+    def _gli_with_derivative(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Topology values (a,) (body GLI, then interaction GLI in object scenes) and their
+        derivative w.r.t. the body-curve vertices, flattened: (a, 3 V)."""
+        body = self.db.curves.plan.value_and_jacobian(self.db.curves.vertices(points))
+        g, dg = body
+        if self._interaction is not None:
             inter = self._interaction.plan.value_and_jacobian(
                 self._interaction.all_vertices(points))
             nvb = self._curve_idx.size
-            g = np.concatenate([body[0], inter[0]])
-            dg = np.concatenate([body[1], inter[1][:, :nvb]], axis=0)
-        jac = dg.reshape(dg.shape[0], -1) @ verts_jac.reshape(-1, verts_jac.shape[-1])
-        return g, jac
+            g = np.concatenate([g, inter[0]])
+            dg = np.concatenate([dg, inter[1][:, :nvb]], axis=0)
+        return g, dg.reshape(dg.shape[0], -1)
 
 
 class KinematicIK(TopologyIK):
