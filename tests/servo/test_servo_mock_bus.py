@@ -1,0 +1,291 @@
+"""The Dynamixel bus emulator under the real dynamixel-sdk: bytes, replies, errors, motion."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from topoik_robot.servo import packets as P
+from topoik_robot.servo.mock_bus import MockBus, SimClock
+
+sdk = pytest.importorskip("dynamixel_sdk")
+
+
+def make_bus(ids=(1, 2, 3), protocol=2.0, baudrate=2_000_000, model="XM430-W350"):
+    bus = MockBus(protocol=protocol, baudrate=baudrate)
+    for i in ids:
+        bus.add_servo(i, model)
+    port = bus.port_handler()
+    port.baudrate = baudrate
+    assert port.openPort()
+    return bus, port, sdk.PacketHandler(protocol)
+
+
+# ---------------------------------------------------------------------- eManual vectors
+def test_sdk_ping_bytes_match_emanual():
+    bus, port, ph = make_bus()
+    model, result, error = ph.ping(port, 1)
+    assert bus.tx_log[-1] == bytes.fromhex("FF FF FD 00 01 03 00 01 19 4E")
+    assert (model, result, error) == (1020, sdk.COMM_SUCCESS, 0)
+    # the reply: model number 1020 (FC 03) and firmware, with a valid CRC
+    reply = bus.rx_log[-1]
+    assert reply[:9] == bytes.fromhex("FF FF FD 00 01 07 00 55 00")
+    assert reply[9:11] == bytes.fromhex("FC 03")
+
+
+def test_sdk_torque_on_bytes_match_emanual():
+    bus, port, ph = make_bus()
+    result, error = ph.write1ByteTxRx(port, 1, 64, 1)
+    assert bus.tx_log[-1] == bytes.fromhex("FF FF FD 00 01 06 00 03 40 00 01 DB 66")
+    assert (result, error) == (sdk.COMM_SUCCESS, 0)
+    assert bus.servo(1).torque
+
+
+def test_sdk_read_present_position_bytes_match_emanual():
+    bus, port, ph = make_bus()
+    bus.servo(1).set("present_position", 1234)
+    value, result, error = ph.read4ByteTxRx(port, 1, 132)
+    assert bus.tx_log[-1] == bytes.fromhex("FF FF FD 00 01 07 00 02 84 00 04 00 1D 15")
+    assert (value, result, error) == (1234, sdk.COMM_SUCCESS, 0)
+
+
+def test_emulator_builds_the_same_bytes_as_the_sdk():
+    assert P.build_packet2(1, P.INST_PING) == bytes.fromhex("FF FF FD 00 01 03 00 01 19 4E")
+    assert P.crc16(bytes.fromhex("FF FF FD 00 01 07 00 02 84 00 04 00")) == 0x151D
+
+
+@given(st.binary(min_size=0, max_size=40))
+@settings(max_examples=200, deadline=None)
+def test_stuffing_round_trip(payload):
+    pkt = P.build_packet2(7, P.INST_WRITE, payload)
+    parsed, used = P.parse_packet2(pkt)
+    assert used == len(pkt) and parsed.crc_ok and parsed.params == payload
+    assert b"\xff\xff\xfd\xfd" not in pkt[7:-2] or b"\xff\xff\xfd" in payload
+
+
+def test_ff_ff_fd_in_parameters_round_trips_through_sdk_and_emulator():
+    # dynamixel-sdk 4.1.0 computes the stuffed packet but discards it (addStuffing rebinds a
+    # local list), so FF FF FD FF goes out unstuffed, as a real servo would also accept it.
+    bus, port, ph = make_bus(ids=(1,))
+    data = bytes([0xFF, 0xFF, 0xFD, 0xFF])  # homing offset -131073: in range
+    assert ph.writeTxRx(port, 1, 20, 4, list(data)) == (sdk.COMM_SUCCESS, 0)
+    assert bus.servo(1).mem[20:24] == data
+    # the status packet carrying it back IS stuffed by the emulator and unstuffed by the SDK
+    value, result, error = ph.readTxRx(port, 1, 20, 4)
+    assert b"\xff\xff\xfd\xfd" in bus.rx_log[-1]
+    assert (bytes(value), result, error) == (data, sdk.COMM_SUCCESS, 0)
+
+
+def test_emulator_accepts_a_stuffed_instruction_packet():
+    bus, port, ph = make_bus(ids=(1,))
+    data = bytes([0xFF, 0xFF, 0xFD, 0xFD])  # needs stuffing; LE int = -33685505: out of range
+    pkt = P.build_packet2(1, P.INST_WRITE, bytes([20, 0]) + data)
+    assert b"\xff\xff\xfd\xfd\xfd" in pkt
+    port.ser.write(pkt)
+    assert bus.instructions[-1].params[2:] == data
+    assert P.parse_packet2(bus.rx_log[-1])[0].error == P.ERR_DATA_RANGE
+
+
+# ---------------------------------------------------------------------- instructions
+def test_unknown_id_is_silent_and_sdk_times_out_in_simulated_time():
+    bus, port, ph = make_bus()
+    t0 = bus.now()
+    model, result, _ = ph.ping(port, 42)
+    assert result == sdk.COMM_RX_TIMEOUT
+    assert 0.030 < bus.now() - t0 < 0.040  # the SDK's 2 * 16 ms + 2 ms, in simulated time
+    assert bus.rx_log == [] or all(r[4] != 42 for r in bus.rx_log)
+
+
+def test_latency_timer_shortens_timeouts():
+    bus = MockBus(baudrate=1_000_000)
+    port = bus.port_handler(latency_timer_ms=1.0)
+    assert port.openPort()
+    ph = sdk.PacketHandler(2.0)
+    t0 = bus.now()
+    assert ph.ping(port, 9)[1] == sdk.COMM_RX_TIMEOUT
+    assert bus.now() - t0 < 0.006
+
+
+def test_broadcast_ping_answers_in_id_order():
+    bus, port, ph = make_bus(ids=(5, 2, 9))
+    data, result = ph.broadcastPing(port)
+    assert result == sdk.COMM_SUCCESS
+    assert data == {2: [1020, 48], 5: [1020, 48], 9: [1020, 48]}
+    assert [r[4] for r in bus.rx_log] == [2, 5, 9]
+
+
+def test_broadcast_write_applies_to_all_without_status():
+    bus, port, ph = make_bus()
+    n = len(bus.rx_log)
+    assert ph.write1ByteTxOnly(port, P.BROADCAST_ID, 65, 1) == sdk.COMM_SUCCESS
+    assert len(bus.rx_log) == n
+    assert all(bus.servo(i).get("led") == 1 for i in (1, 2, 3))
+
+
+def test_sync_read_one_status_per_id_in_requested_order():
+    bus, port, ph = make_bus(ids=(1, 2, 3))
+    for i, v in ((1, 100), (2, -200), (3, 4000)):
+        bus.servo(i).set("present_position", v)
+    group = sdk.GroupSyncRead(port, ph, 132, 4)
+    for i in (3, 1, 2):
+        group.addParam(i)
+    bus.rx_log.clear()
+    assert group.txRxPacket() == sdk.COMM_SUCCESS
+    assert [r[4] for r in bus.rx_log] == [3, 1, 2]
+    raw = group.getData(2, 132, 4)
+    assert raw - (1 << 32) == -200  # Present Position is signed
+    assert group.getData(3, 132, 4) == 4000
+
+
+def test_sync_write_sets_goals_silently():
+    bus, port, ph = make_bus()
+    for i in (1, 2, 3):
+        ph.write1ByteTxRx(port, i, 64, 1)
+    group = sdk.GroupSyncWrite(port, ph, 116, 4)
+    for i in (1, 2, 3):
+        group.addParam(i, list((1000 + i).to_bytes(4, "little")))
+    n = len(bus.rx_log)
+    assert group.txPacket() == sdk.COMM_SUCCESS
+    assert len(bus.rx_log) == n
+    assert [bus.servo(i).goal for i in (1, 2, 3)] == [1001, 1002, 1003]
+    assert [g.value for g in bus.goal_writes] == [1001, 1002, 1003]
+
+
+def test_status_return_level_zero_answers_only_ping():
+    bus, port, ph = make_bus(ids=(1,))
+    assert ph.write1ByteTxOnly(port, 1, 68, 0) == sdk.COMM_SUCCESS
+    assert ph.read1ByteTxRx(port, 1, 64)[1] == sdk.COMM_RX_TIMEOUT
+    assert ph.ping(port, 1)[1] == sdk.COMM_SUCCESS
+
+
+def test_baud_mismatch_is_silence():
+    bus, port, ph = make_bus(ids=(1,), baudrate=1_000_000)
+    assert ph.ping(port, 1)[1] == sdk.COMM_SUCCESS
+    port.setBaudRate(57600)
+    assert ph.ping(port, 1)[1] == sdk.COMM_RX_TIMEOUT
+
+
+def test_reg_write_and_action():
+    bus, port, ph = make_bus(ids=(1,))
+    assert ph.regWriteTxRx(port, 1, 65, 1, [1])[0] == sdk.COMM_SUCCESS
+    assert bus.servo(1).get("led") == 0 and bus.servo(1).get("registered_instruction") == 1
+    assert ph.action(port, P.BROADCAST_ID) == sdk.COMM_SUCCESS
+    assert bus.servo(1).get("led") == 1
+
+
+# ---------------------------------------------------------------------- errors
+def test_eeprom_write_with_torque_on_is_an_access_error():
+    bus, port, ph = make_bus(ids=(1,))
+    assert ph.write1ByteTxRx(port, 1, 11, 1) == (sdk.COMM_SUCCESS, 0)  # torque off: fine
+    ph.write1ByteTxRx(port, 1, 64, 1)
+    result, error = ph.write1ByteTxRx(port, 1, 11, 3)
+    assert (result, error) == (sdk.COMM_SUCCESS, P.ERR_ACCESS)
+    assert bus.servo(1).get("operating_mode") == 1  # not written
+
+
+def test_data_range_length_access_and_limit_errors():
+    bus, port, ph = make_bus(ids=(1,))
+    assert ph.write1ByteTxRx(port, 1, 64, 2)[1] == P.ERR_DATA_RANGE  # torque enable 2
+    assert ph.write1ByteTxRx(port, 1, 116, 5)[1] == P.ERR_DATA_LENGTH  # a quarter of a goal
+    assert ph.write4ByteTxRx(port, 1, 132, 5)[1] == P.ERR_ACCESS  # present position is R
+    ph.write4ByteTxRx(port, 1, 52, 1000)  # min position limit
+    ph.write4ByteTxRx(port, 1, 48, 3000)  # max position limit
+    ph.write1ByteTxRx(port, 1, 64, 1)
+    assert ph.write4ByteTxRx(port, 1, 116, 3500)[1] == P.ERR_DATA_LIMIT
+    assert bus.servo(1).goal != 3500
+    assert ph.write4ByteTxRx(port, 1, 116, 2500) == (sdk.COMM_SUCCESS, 0)
+    assert [(g.value, g.accepted) for g in bus.goal_writes] == [(3500, False), (2500, True)]
+
+
+def test_corrupted_instruction_gets_a_crc_error_status():
+    bus, port, ph = make_bus(ids=(1,))
+    bus.corrupt_instructions(1)
+    result, error = ph.write1ByteTxRx(port, 1, 65, 1)
+    assert (result, error) == (sdk.COMM_SUCCESS, P.ERR_CRC)
+    assert bus.servo(1).get("led") == 0
+    assert ph.write1ByteTxRx(port, 1, 65, 1) == (sdk.COMM_SUCCESS, 0)
+
+
+def test_corrupted_and_dropped_replies():
+    bus, port, ph = make_bus(ids=(1,))
+    bus.corrupt_replies(1)
+    assert ph.ping(port, 1)[1] == sdk.COMM_RX_CORRUPT
+    bus.drop_replies(1)
+    assert ph.ping(port, 1)[1] == sdk.COMM_RX_TIMEOUT
+    assert ph.ping(port, 1)[1] == sdk.COMM_SUCCESS
+
+
+def test_hardware_error_sets_alert_bit_drops_torque_until_reboot():
+    bus, port, ph = make_bus(ids=(1,))
+    ph.write1ByteTxRx(port, 1, 64, 1)
+    bus.set_hardware_error(1, 0x20)  # overload: in the default shutdown mask
+    assert not bus.servo(1).torque
+    value, result, error = ph.read1ByteTxRx(port, 1, 70)
+    assert (value, result) == (0x20, sdk.COMM_SUCCESS) and error & P.ALERT_BIT
+    ph.write1ByteTxRx(port, 1, 64, 1)
+    assert not bus.servo(1).torque  # shut down: torque stays off
+    assert ph.reboot(port, 1)[0] == sdk.COMM_SUCCESS
+    assert ph.read1ByteTxRx(port, 1, 70)[0::2] == (0, 0)
+
+
+def test_disconnect_at_a_simulated_time():
+    bus, port, ph = make_bus(ids=(1, 2))
+    bus.disconnect(2, at=bus.now() + 0.5)
+    assert ph.ping(port, 2)[1] == sdk.COMM_SUCCESS
+    bus.clock.advance(0.6)
+    assert ph.ping(port, 2)[1] == sdk.COMM_RX_TIMEOUT
+    assert ph.ping(port, 1)[1] == sdk.COMM_SUCCESS
+    bus.reconnect(2)
+    assert ph.ping(port, 2)[1] == sdk.COMM_SUCCESS
+
+
+# ---------------------------------------------------------------------- motion
+def test_present_position_moves_at_profile_velocity_in_simulated_time():
+    clock = SimClock()
+    bus = MockBus(baudrate=2_000_000, clock=clock, wire_time=False)
+    bus.add_servo(1)
+    port = bus.port_handler()
+    port.openPort()
+    ph = sdk.PacketHandler(2.0)
+    ph.write4ByteTxRx(port, 1, 112, 20)  # 20 * 0.229 rpm = 312.7 ticks/s
+    ph.write1ByteTxRx(port, 1, 64, 1)
+    ph.write4ByteTxRx(port, 1, 116, 2048 + 1000)
+    clock.advance(1.0)
+    pos, _, _ = ph.read4ByteTxRx(port, 1, 132)
+    expect = 20 * 0.229 / 60 * 4096
+    assert abs(pos - (2048 + expect)) <= 1
+    assert ph.read1ByteTxRx(port, 1, 122)[0] == 1  # moving
+    clock.advance(10.0)
+    assert ph.read4ByteTxRx(port, 1, 132)[0] == 3048
+    assert ph.read1ByteTxRx(port, 1, 122)[0] == 0
+
+
+def test_no_motion_with_torque_off():
+    bus, port, ph = make_bus(ids=(1,))
+    bus.servo(1).set("goal_position", 3000)
+    bus.clock.advance(5.0)
+    assert bus.servo(1).present == 2048
+
+
+# ---------------------------------------------------------------------- protocol 1.0
+def test_protocol1_ax12a_ping_read_write_sync_write():
+    bus, port, ph = make_bus(ids=(1, 2), protocol=1.0, baudrate=1_000_000, model="AX-12A")
+    model, result, error = ph.ping(port, 1)  # the SDK pings, then reads the model number
+    assert (model, result, error) == (12, sdk.COMM_SUCCESS, 0)
+    assert bus.tx_log[0] == bytes.fromhex("FF FF 01 02 01 FB")  # eManual ping example
+    assert ph.read2ByteTxRx(port, 2, 36)[0] == 512
+    assert ph.write1ByteTxRx(port, 1, 24, 1) == (sdk.COMM_SUCCESS, 0)
+    group = sdk.GroupSyncWrite(port, ph, 30, 2)
+    group.addParam(1, [0x00, 0x02])
+    group.addParam(2, [0x10, 0x02])
+    assert group.txPacket() == sdk.COMM_SUCCESS
+    assert bus.servo(1).goal == 512 and bus.servo(2).goal == 0x210
+    # goal beyond the CCW angle limit: the angle-limit error bit
+    ph.write2ByteTxRx(port, 1, 8, 800)
+    assert ph.write2ByteTxRx(port, 1, 30, 900)[1] == P.P1_ERR_ANGLE_LIMIT
+    bus.corrupt_instructions(1)
+    assert ph.write1ByteTxRx(port, 1, 25, 1)[1] == P.P1_ERR_CHECKSUM
+    bus.set_hardware_error(2, 0x04)
+    assert ph.read1ByteTxRx(port, 2, 43)[2] & P.P1_ERR_OVERHEAT
+    assert ph.ping(port, 7)[1] == sdk.COMM_RX_TIMEOUT

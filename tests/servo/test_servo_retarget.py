@@ -1,0 +1,261 @@
+"""Geometric retargeting and the servo humanoid model."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from topoik_robot._resources import data_path
+from topoik_robot.servo import ServoHumanoid, ServoMap
+from topoik_robot.servo.retarget import (
+    CHANNEL_INDEX,
+    CHANNELS,
+    Retargeter,
+    arm_directions,
+    rot_x,
+    rot_y,
+    rot_z,
+    solve_arm,
+    solve_head,
+    solve_leg,
+)
+
+SMAP = ServoMap.load()
+ROBOT = ServoHumanoid()
+DOWN = np.array([0.0, 0.0, -1.0])
+angle = st.floats(-1.4, 1.4)
+
+
+def deg_between(a, b) -> float:
+    a, b = np.asarray(a) / np.linalg.norm(a), np.asarray(b) / np.linalg.norm(b)
+    return math.degrees(math.acos(np.clip(a @ b, -1.0, 1.0)))
+
+
+def leg_geometry(psi, phi, theta, knee, beta, gamma):
+    """Thigh, shin and foot frame of the canonical leg chain Rz Rx Ry | Ry | Ry Rx."""
+    R = rot_z(psi) @ rot_x(phi) @ rot_y(theta)
+    S = R @ rot_y(knee)
+    return R @ DOWN, S @ DOWN, S @ rot_y(beta) @ rot_x(gamma)
+
+
+# ---------------------------------------------------------------------- solvers
+@given(st.floats(-3.0, 3.0), angle, st.floats(0.0, 2.8), st.sampled_from("rl"))
+@settings(max_examples=300, deadline=None)
+def test_arm_round_trip(pitch, roll, elbow, side):
+    u, f = arm_directions(pitch, roll, elbow, side)
+    p, r, e = solve_arm(u, f, side)
+    assert math.isclose(r, roll, abs_tol=1e-6)
+    assert math.isclose(e, elbow, abs_tol=1e-5)
+    assert deg_between(arm_directions(p, r, e, side)[0], u) < 1e-4
+
+
+@given(angle, st.floats(-1.2, 1.2), st.floats(-2.5, 1.2), st.floats(0.06, 2.5),
+       angle, angle, st.sampled_from("rl"))
+@settings(max_examples=300, deadline=None)
+def test_leg_round_trip(psi, phi, theta, knee, beta, gamma, side):
+    k = -1.0 if side == "r" else 1.0
+    t, s, F = leg_geometry(psi, phi, theta, knee, beta, gamma)
+    got = solve_leg(t, s, F, side)
+    want = (k * psi, k * phi, -theta, knee, -beta, k * gamma)
+    assert np.allclose(got, want, atol=1e-6)
+
+
+def test_straight_leg_takes_yaw_from_the_foot():
+    t, s, F = leg_geometry(0.4, 0.1, 0.2, 0.0, 0.3, 0.0)
+    yaw, roll, pitch, knee, ank_p, ank_r = solve_leg(t, s, F, "l")
+    assert (yaw, roll, pitch, knee, ank_p) == pytest.approx((0.4, 0.1, -0.2, 0.0, -0.3))
+    # a slightly hyperextended knee is not a leg turned backwards
+    t, s, F = leg_geometry(0.0, 0.0, 0.0, -0.1, 0.0, 0.0)
+    assert solve_leg(t, s, F, "r")[:4] == pytest.approx((0.0, 0.0, 0.0, -0.1), abs=1e-9)
+
+
+def test_head_round_trip():
+    h = rot_z(0.7) @ rot_y(-0.3) @ np.array([1.0, 0.0, 0.0])
+    assert solve_head(h) == pytest.approx((0.7, 0.3))
+
+
+# ---------------------------------------------------------------------- map + robot model
+def robot_frames(angles: np.ndarray) -> dict[str, np.ndarray]:
+    q = ROBOT.qpos_from_map(SMAP, angles)
+    d = ROBOT.kinematics(q)
+    def R(name):
+        return d.xmat[mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_BODY, name)].reshape(3, 3)
+    root = R("body_link")
+    out = {k: v for k, v in ROBOT.bone_directions(q).items()}
+    for s in "rl":
+        out[f"{s}foot"] = root.T @ R(f"{s}_ank_roll_link")
+        fore = (d.xpos[mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_BODY, f"{s}_el_link")])
+        out[f"{s}elbow_pos"] = fore
+    out["head"] = root.T @ R("head_tilt_link")
+    return out
+
+
+@given(st.lists(angle, min_size=16, max_size=16), st.lists(st.floats(0.1, 2.0), min_size=4,
+                                                             max_size=4))
+@settings(max_examples=150, deadline=None)
+def test_op3_map_signs_and_mjcf_axes_reproduce_synthetic_geometry(a, bends):
+    """Synthetic bone directions -> channels -> op3.toml -> servo_humanoid.xml FK: the same."""
+    ch = np.zeros(len(CHANNELS))
+    want = {}
+    for i, s in enumerate("rl"):
+        u, f = arm_directions(a[3 * i], a[3 * i + 1], bends[i], s)
+        ch[CHANNEL_INDEX[f"{s}shoulder.pitch"]:CHANNEL_INDEX[f"{s}shoulder.pitch"] + 3] = \
+            solve_arm(u, f, s)
+        t, sh, F = leg_geometry(a[6 + 4 * i] * 0.5, a[7 + 4 * i] * 0.5, a[8 + 4 * i],
+                                bends[2 + i], a[9 + 4 * i], a[6] * 0.5)
+        j = CHANNEL_INDEX[f"{s}hip.yaw"]
+        ch[j:j + 6] = solve_leg(t, sh, F, s)
+        want[f"{s}upper"], want[f"{s}thigh"], want[f"{s}shin"], want[f"{s}foot"] = u, t, sh, F
+    h = rot_z(a[14]) @ rot_y(-0.5 * a[15]) @ np.array([1.0, 0.0, 0.0])
+    ch[CHANNEL_INDEX["head.pan"]:] = solve_head(h)
+    angles = SMAP.angles_from_channels(ch)
+    assert np.array_equal(SMAP.clamp(angles), angles)  # all inside +-0.9 pi
+    got = robot_frames(angles)
+    for s in "rl":
+        for bone in ("upper", "thigh", "shin"):
+            assert deg_between(got[f"{s}{bone}"], want[f"{s}{bone}"]) < 1e-3, (s, bone)
+        assert np.allclose(got[f"{s}foot"], want[f"{s}foot"], atol=1e-6)
+    assert deg_between(got["head"][:, 0], h) < 1e-3
+
+
+def test_elbow_bends_toward_the_midline_on_both_sides():
+    ch = dict.fromkeys(CHANNELS, 0.0)
+    ch["relbow.flex"] = ch["lelbow.flex"] = 1.0
+    q = ROBOT.qpos_from_map(SMAP, SMAP.angles_from_channels(ch))
+    d = ROBOT.kinematics(q)
+    def y_of(body):
+        return d.xpos[mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_BODY, body)][1]
+    wrist = {}
+    for s in "rl":
+        g = mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_forearm")
+        wrist[s] = d.geom_xpos[g][1] - y_of(f"{s}_el_link")
+    assert wrist["r"] > 0.01 and wrist["l"] < -0.01
+
+
+# ---------------------------------------------------------------------- the MJCF
+AXES = {"r_sho_pitch": (0, -1, 0), "l_sho_pitch": (0, 1, 0), "r_sho_roll": (-1, 0, 0),
+        "l_sho_roll": (-1, 0, 0), "r_el": (1, 0, 0), "l_el": (1, 0, 0),
+        "r_hip_yaw": (0, 0, -1), "l_hip_yaw": (0, 0, -1), "r_hip_roll": (-1, 0, 0),
+        "l_hip_roll": (-1, 0, 0), "r_hip_pitch": (0, -1, 0), "l_hip_pitch": (0, 1, 0),
+        "r_knee": (0, -1, 0), "l_knee": (0, 1, 0), "r_ank_pitch": (0, 1, 0),
+        "l_ank_pitch": (0, -1, 0), "r_ank_roll": (1, 0, 0), "l_ank_roll": (1, 0, 0),
+        "head_pan": (0, 0, 1), "head_tilt": (0, -1, 0)}
+
+
+def test_servo_humanoid_joints_axes_and_ranges():
+    m = ROBOT.model
+    assert sorted(ROBOT.joint_names) == sorted(AXES) == sorted(SMAP.joint_names)
+    for name, axis in AXES.items():
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        assert np.allclose(m.jnt_axis[j], axis), name
+        assert np.allclose(m.jnt_range[j], (-0.9 * math.pi, 0.9 * math.pi), atol=1e-5)
+
+
+def test_servo_humanoid_has_no_self_penetration_at_qpos0():
+    m = ROBOT.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    assert ROBOT.penetrations(m.qpos0, tolerance=0.0) == []
+    assert all(c.dist >= -0.01 for c in d.contact[: d.ncon])
+    # and the collision model is live: folding the forearm into the torso is caught
+    ch = dict.fromkeys(CHANNELS, 0.0)
+    ch["rshoulder.roll"] = -0.5
+    ch["relbow.flex"] = 1.2
+    pens = ROBOT.penetrations(ROBOT.qpos_from_map(SMAP, SMAP.angles_from_channels(ch)))
+    assert pens and all(p.depth > 0.01 for p in pens)
+
+
+def test_contact_audit_agrees_on_qpos0():
+    audit = pytest.importorskip("topoik_robot.audit")
+    report = audit.ContactAudit(data_path("models", "servo_humanoid.xml")).check(
+        ROBOT.model.qpos0, tolerance=0.01)
+    assert report.ok, report.penetrations
+
+
+def test_soles_on_the_floor_at_qpos0():
+    d = ROBOT.kinematics(ROBOT.model.qpos0)
+    g = mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_GEOM, "r_foot")
+    bottom = d.geom_xpos[g][2] - ROBOT.model.geom_size[g][2]
+    assert abs(bottom) < 1e-3
+
+
+# ---------------------------------------------------------------------- project humanoid
+def _humanoid_available() -> bool:
+    try:
+        data_path("models", "humanoid.xml")
+        return True
+    except Exception:  # noqa: BLE001
+        return False
+
+
+needs_humanoid = pytest.mark.skipif(not _humanoid_available(),
+                                    reason="models/humanoid.xml not available")
+
+CHAINS = {"rupper": ("rshoulder.pitch", "rshoulder.roll"),
+          "lupper": ("lshoulder.pitch", "lshoulder.roll"),
+          "rthigh": ("rhip.yaw", "rhip.roll", "rhip.pitch"),
+          "lthigh": ("lhip.yaw", "lhip.roll", "lhip.pitch"),
+          "rshin": ("rhip.yaw", "rhip.roll", "rhip.pitch", "rknee.flex"),
+          "lshin": ("lhip.yaw", "lhip.roll", "lhip.pitch", "lknee.flex")}
+
+
+@needs_humanoid
+def test_humanoid_poses_retarget_to_matching_servo_directions():
+    character = pytest.importorskip("topoik_robot.character")
+    ch = character.Character()
+    rt = Retargeter(ch)
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(150):
+        q = ch.default_pose()
+        lo, hi = ch.ranges[:, 0], ch.ranges[:, 1]
+        q[ch.hinge_qpos] = lo + (hi - lo) * rng.uniform(0.1, 0.9, size=lo.size)
+        w = rng.normal(size=4)
+        q[3:7] = w / np.linalg.norm(w)  # any root orientation: frames are relative
+        channels = rt.channels_of(q)
+        raw = SMAP.angles_from_channels(channels)
+        angles = SMAP.clamp(raw)
+        inside = {SMAP.servos[i].source for i in np.flatnonzero(raw == angles)}
+        got = ROBOT.bone_directions(ROBOT.qpos_from_map(SMAP, angles))
+        g = rt.geometry(q)
+        src = {f"{s}{b}": getattr(g, b)[s] for s in "rl" for b in ("upper", "thigh", "shin")}
+        for bone, needs in CHAINS.items():
+            if set(needs) <= inside:  # where the OP3 ranges allow
+                assert deg_between(got[bone], src[bone]) < 3.0, bone
+                checked += 1
+    assert checked > 300
+
+
+@needs_humanoid
+def test_standing_pose_retargets_near_the_robot_zero_pose():
+    character = pytest.importorskip("topoik_robot.character")
+    ch = character.Character()
+    rt = Retargeter(ch)
+    c = dict(zip(CHANNELS, np.degrees(rt.channels_of(ch.standing_pose())), strict=True))
+    for s in "rl":
+        assert abs(c[f"{s}hip.pitch"]) < 15 and abs(c[f"{s}knee.flex"]) < 15
+        assert abs(c[f"{s}shoulder.pitch"]) < 20 and 0 < c[f"{s}shoulder.roll"] < 30
+        assert 10 < c[f"{s}elbow.flex"] < 40
+    assert abs(c["head.pan"]) < 5 and abs(c["head.tilt"]) < 15
+    # mirror symmetric pose -> mirror symmetric channels
+    for name in ("shoulder.pitch", "shoulder.roll", "elbow.flex", "hip.roll", "knee.flex"):
+        assert c[f"r{name}"] == pytest.approx(c[f"l{name}"], abs=1.0)
+
+
+@needs_humanoid
+def test_motion_channels_are_continuous():
+    character = pytest.importorskip("topoik_robot.character")
+    ch = character.Character()
+    rt = Retargeter(ch)
+    q0 = ch.standing_pose()
+    motion = np.repeat(q0[None], 40, axis=0)
+    i = ch.hinge_qpos[ch.joint_index("rhumerus_rz")]
+    motion[:, i] += np.linspace(0.0, 1.5, 40)
+    c = rt.motion_channels(motion)
+    assert c.shape == (40, len(CHANNELS))
+    assert np.max(np.abs(np.diff(c, axis=0))) < 0.2

@@ -1,0 +1,31 @@
+"""Optional hardware path: synthesized postures -> Dynamixel servo commands.
+
+``ServoMap`` (TOML servo maps), ``Retargeter`` (humanoid pose -> anatomical channels),
+``DynamixelDriver`` (dynamixel-sdk based; imported lazily, needs the ``servo`` extra) and
+``MockBus`` (a Protocol 1.0/2.0 bus emulator under the real SDK, for tests and dry runs).
+"""
+
+from __future__ import annotations
+
+from .control_table import AX_12A, SERVO_MODELS, XM430_W350, ServoModel
+from .errors import ServoCommError, ServoDependencyError, ServoFaultError, ServoMapError
+from .mock_bus import MockBus, MockServo, SimClock
+from .retarget import CHANNELS, Retargeter
+from .robot_model import ServoHumanoid
+from .servo_map import ServoMap, ServoSpec
+
+__all__ = [
+    "AX_12A", "CHANNELS", "SERVO_MODELS", "XM430_W350", "DynamixelDriver", "MockBus",
+    "MockServo", "PlaybackReport", "Retargeter", "ServoCommError", "ServoDependencyError",
+    "ServoFaultError", "ServoHumanoid", "ServoMap", "ServoMapError", "ServoModel", "ServoSpec",
+    "ServoStatus", "SimClock", "scan_bus",
+]
+
+
+def __getattr__(name: str):
+    # driver.py only touches dynamixel_sdk inside methods, but keep it lazy anyway
+    if name in ("DynamixelDriver", "PlaybackReport", "ServoStatus", "scan_bus"):
+        from . import driver
+
+        return getattr(driver, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

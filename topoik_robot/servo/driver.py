@@ -1,0 +1,682 @@
+"""Driving a Dynamixel servo bus with dynamixel-sdk: connect, configure, stream, read back.
+
+::
+
+    smap = ServoMap.load("hardware/op3.toml")
+    with DynamixelDriver(smap, "/dev/ttyUSB0") as drv:   # connect, configure, torque on
+        report = drv.play(angles, fps=30)                 # (T, S) joint angles, radians
+    # torque is off here, also after Ctrl-C or any error
+
+Safety rules the driver keeps:
+
+* every goal is clamped to the map's limits in the one function that sends goals;
+* EEPROM items (operating mode, position limits, velocity limit) are written only with
+  torque off and only when they differ from what the servo holds;
+* every transaction is retried a bounded number of times (``retries``); a servo that still
+  does not answer is reported by id and joint (:class:`ServoCommError`), a servo that
+  reports a hardware error or refuses a command raises :class:`ServoFaultError`, and in
+  both cases torque is turned off on every servo before the error propagates;
+* the context manager turns torque off on exit, on Ctrl-C and on any error.
+
+``clock`` and ``sleep`` are injectable so streaming runs in simulated time against a
+:class:`MockBus` (its :class:`SimClock` is picked up automatically).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import packets as P
+from .control_table import MODEL_BY_NUMBER, describe_hardware_error
+from .errors import ServoCommError, ServoError, ServoFaultError, require_sdk
+from .mock_bus import MockBus
+from .servo_map import ServoMap, ServoSpec
+from .trajectory import limit_step, resample
+
+COMM_SUCCESS = 0
+_P1_HARDWARE_BITS = P.P1_ERR_VOLTAGE | P.P1_ERR_OVERHEAT | P.P1_ERR_OVERLOAD
+
+
+@dataclass(frozen=True)
+class ServoStatus:
+    """Health of one servo."""
+
+    id: int
+    joint: str
+    hardware_error: int
+    temperature: int | None
+
+    @property
+    def ok(self) -> bool:
+        return self.hardware_error == 0
+
+    def describe(self) -> str:
+        err = "ok" if self.ok else describe_hardware_error(self.hardware_error)
+        temp = "?" if self.temperature is None else f"{self.temperature} C"
+        return f"servo {self.id} ({self.joint}): {err}, {temp}"
+
+
+@dataclass
+class PlaybackReport:
+    """What a :meth:`DynamixelDriver.play` did."""
+
+    frames: int
+    cycles: int = 0
+    rate_hz: float = 0.0
+    duration: float = 0.0  # seconds of clock time, including settling
+    overruns: int = 0  # cycles that started late
+    clamped: int = 0  # (sample, servo) targets clipped into the limits
+    velocity_limited: int = 0  # (cycle, servo) commands slowed by the velocity limit
+    retries: int = 0
+    settled: bool = False
+    max_tracking_error: int = 0  # ticks, |present - goal| over the stream
+    final_goal: dict[int, int] = field(default_factory=dict)
+    final_present: dict[int, int] = field(default_factory=dict)
+
+    @property
+    def final_error(self) -> dict[int, int]:
+        return {i: self.final_present[i] - g for i, g in self.final_goal.items()
+                if i in self.final_present}
+
+    def summary(self) -> str:
+        worst = max((abs(e) for e in self.final_error.values()), default=0)
+        return (f"{self.frames} frames -> {self.cycles} cycles at {self.rate_hz:g} Hz in "
+                f"{self.duration:.2f} s; clamped {self.clamped}, velocity-limited "
+                f"{self.velocity_limited}, overruns {self.overruns}, retries {self.retries}; "
+                f"final error max {worst} ticks ({'settled' if self.settled else 'not settled'})")
+
+
+def _guarded(method):
+    """On any error (or Ctrl-C) inside a driver operation, turn torque off, then re-raise."""
+
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except BaseException:
+            self.emergency_stop()
+            raise
+
+    return wrapper
+
+
+def make_port_handler(port_name: str, latency_timer_ms: float | None = None):
+    """A dynamixel-sdk PortHandler; ``latency_timer_ms`` overrides the SDK's 16 ms."""
+    sdk = require_sdk()
+    if latency_timer_ms is None:
+        return sdk.PortHandler(port_name)
+
+    class TunedPortHandler(sdk.PortHandler):
+        def setPacketTimeout(self, packet_length):  # noqa: N802 - SDK name
+            self.packet_start_time = self.getCurrentTime()
+            self.packet_timeout = (self.tx_time_per_byte * packet_length
+                                   + latency_timer_ms * 2.0 + 2.0)
+
+    return TunedPortHandler(port_name)
+
+
+class DynamixelDriver:
+    """Servo bus driver for a :class:`ServoMap`; ``port`` is a device path or a :class:`MockBus`."""
+
+    def __init__(self, servo_map: ServoMap, port: str | MockBus = "/dev/ttyUSB0", *,
+                 baudrate: int | None = None, retries: int = 3,
+                 clock: Callable[[], float] | None = None,
+                 sleep: Callable[[float], None] | None = None,
+                 latency_timer_ms: float | None = None, write_limits: bool = True,
+                 status_every: int = 10, log: Callable[[str], None] | None = None) -> None:
+        if retries < 1:
+            raise ValueError("retries must be at least 1")
+        self.map = servo_map
+        self.port = port
+        self.baudrate = int(baudrate or servo_map.baudrate)
+        self.retries = int(retries)
+        self.latency_timer_ms = latency_timer_ms
+        self.write_limits = write_limits
+        self.status_every = max(1, int(status_every))
+        self.log = log or (lambda msg: None)
+        if isinstance(port, MockBus):
+            self.clock = clock or port.now
+            self.sleep = sleep or (port.clock.sleep if port.simulated else time.sleep)
+        else:
+            self.clock = clock or time.monotonic
+            self.sleep = sleep or time.sleep
+        self.retry_count = 0
+        self.torque_on = False
+        self.unconfirmed_torque_off: tuple[int, ...] = ()
+        self.models: dict[int, int] = {}
+        self._sdk = None
+        self._port = None
+        self._ph = None
+        self._goal_groups: dict[tuple[int, int], list[ServoSpec]] = {}
+        self._last_goal: dict[int, int] = {}
+
+    # ------------------------------------------------------------------ context manager
+    def __enter__(self) -> DynamixelDriver:
+        self.connect()
+        self.configure()
+        self.enable_torque()
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        self.close()
+        return False
+
+    # ------------------------------------------------------------------ port
+    @property
+    def is_open(self) -> bool:
+        return self._port is not None and bool(getattr(self._port, "is_open", False))
+
+    def open(self) -> None:
+        """Open the port at the map's baud rate."""
+        if self.is_open:
+            return
+        sdk = require_sdk()
+        self._sdk = sdk
+        if isinstance(self.port, MockBus):
+            port = self.port.port_handler("mock", self.latency_timer_ms)
+        else:
+            port = make_port_handler(str(self.port), self.latency_timer_ms)
+        port.baudrate = self.baudrate
+        try:
+            ok = port.openPort()  # opens at port.baudrate
+        except Exception as exc:  # serial.SerialException, OSError, ...
+            raise ServoCommError(f"cannot open servo port {self.port}: {exc}") from exc
+        if not ok:
+            raise ServoCommError(f"cannot open servo port {self.port} at {self.baudrate} baud")
+        self._port = port
+        self._ph = sdk.PacketHandler(self.map.protocol)
+        self._goal_groups = {}
+        for s in self.map.servos:
+            g = s.model.role("goal")
+            self._goal_groups.setdefault((g.address, g.size), []).append(s)
+
+    def close(self) -> None:
+        """Torque off (if it may be on) and close the port."""
+        try:
+            if self.is_open:
+                self.disable_torque()
+        finally:
+            if self._port is not None:
+                try:
+                    self._port.closePort()
+                except Exception:  # noqa: BLE001 - closing must not mask the real error
+                    pass
+            self._port = None
+
+    # ------------------------------------------------------------------ transactions
+    def _label(self, sid: int) -> str:
+        try:
+            return self.map.by_id(sid).label
+        except ServoError:
+            return f"servo {sid}"
+
+    def _check_error(self, sid: int, what: str, error: int, check_alert: bool) -> bool:
+        """True if the status error asks for a retry; raises on a refusal or an alert."""
+        if self.map.protocol == 2.0:
+            num = error & 0x7F
+            if num == P.ERR_CRC:
+                return True
+            if num:
+                raise ServoFaultError(f"{self._label(sid)}: {what} refused: "
+                                      f"{self._ph.getRxPacketError(num)}", sid)
+            if check_alert and error & P.ALERT_BIT:
+                self._raise_hardware_error(sid)
+            return False
+        if error & P.P1_ERR_CHECKSUM:
+            return True
+        if check_alert and error & _P1_HARDWARE_BITS:
+            bits = error & _P1_HARDWARE_BITS
+            raise ServoFaultError(f"{self._label(sid)}: hardware error: "
+                                  f"{describe_hardware_error(bits)}", sid, bits)
+        refused = error & ~_P1_HARDWARE_BITS
+        if refused:
+            raise ServoFaultError(f"{self._label(sid)}: {what} refused: "
+                                  f"{self._ph.getRxPacketError(refused)}", sid)
+        return False
+
+    def _txrx(self, sid: int, what: str, call: Callable[[], tuple], *,
+              check_alert: bool = True):
+        """Run an SDK call returning (value..., result, error) with bounded retries."""
+        last = None
+        for attempt in range(self.retries):
+            if attempt:
+                self.retry_count += 1
+            out = call()
+            value, result, error = (out[0] if len(out) == 3 else None), out[-2], out[-1]
+            if result == COMM_SUCCESS:
+                if not self._check_error(sid, what, error, check_alert):
+                    return value
+                last = f"status error {self._ph.getRxPacketError(error)}"
+            else:
+                last = self._ph.getTxRxResult(result)
+        raise ServoCommError(f"{self._label(sid)}: {what} failed after {self.retries} "
+                             f"attempts: {last}", (sid,))
+
+    def _read(self, spec: ServoSpec, role: str, *, check_alert: bool = True) -> int:
+        it = spec.model.role(role)
+        ph, port = self._ph, self._port
+        fn = {1: ph.read1ByteTxRx, 2: ph.read2ByteTxRx, 4: ph.read4ByteTxRx}[it.size]
+        raw = self._txrx(spec.id, f"reading {it.name}", lambda: fn(port, spec.id, it.address),
+                         check_alert=check_alert)
+        return _signed(raw, it.size) if it.signed else raw
+
+    def _write(self, spec: ServoSpec, role: str, value: int, *, check_alert: bool = True) -> None:
+        it = spec.model.role(role)
+        ph, port = self._ph, self._port
+        fn = {1: ph.write1ByteTxRx, 2: ph.write2ByteTxRx, 4: ph.write4ByteTxRx}[it.size]
+        raw = int(value) & ((1 << (8 * it.size)) - 1)
+        self._txrx(spec.id, f"writing {it.name}={value}",
+                   lambda: (None, *fn(port, spec.id, it.address, raw)), check_alert=check_alert)
+
+    def _raise_hardware_error(self, sid: int) -> None:
+        spec = self.map.by_id(sid)
+        bits = 0
+        if spec.model.role("hardware_error") is not None:
+            try:
+                bits = self._read(spec, "hardware_error", check_alert=False)
+            except ServoError:
+                bits = 0
+        what = describe_hardware_error(bits) if bits else "alert (status unreadable)"
+        raise ServoFaultError(f"{spec.label}: hardware error: {what}", sid, bits)
+
+    def _need_open(self) -> None:
+        if not self.is_open:
+            raise ServoError("the servo port is not open: call connect() first")
+
+    # ------------------------------------------------------------------ setup
+    @_guarded
+    def connect(self) -> dict[int, int]:
+        """Open the port, ping every servo and check its model number. Returns id -> model."""
+        self.open()
+        ph, port = self._ph, self._port
+        missing, wrong = [], []
+        for s in self.map.servos:
+            try:
+                number = self._txrx(s.id, "ping", lambda s=s: ph.ping(port, s.id))
+            except ServoCommError:
+                missing.append(s)
+                continue
+            self.models[s.id] = number
+            if number != s.model.model_number:
+                found = MODEL_BY_NUMBER.get(number)
+                wrong.append(f"{s.label}: model number {number}"
+                             f"{f' ({found.name})' if found else ''}, expected "
+                             f"{s.model.model_number} ({s.model.name})")
+        if missing:
+            ids = tuple(s.id for s in missing)
+            raise ServoCommError(
+                f"no answer to ping after {self.retries} attempts from "
+                f"{', '.join(s.label for s in missing)} on {self.port} at {self.baudrate} baud",
+                ids)
+        if wrong:
+            raise ServoFaultError("wrong servo model: " + "; ".join(wrong))
+        self.log(f"connected: {len(self.map)} servos answer on {self.port}")
+        return dict(self.models)
+
+    @_guarded
+    def configure(self) -> None:
+        """Torque off, position mode, limits and speed from the map (EEPROM only if changed)."""
+        self._need_open()
+        self.disable_torque(strict=True)
+        for s in self.map.servos:
+            m = s.model
+            if m.role("operating_mode") is not None:
+                self._ensure(s, "operating_mode", 3)
+            if self.map.return_delay_us is not None:
+                self._ensure(s, "return_delay", self.map.return_delay_us // 2)
+            if self.write_limits:
+                self._ensure(s, "min_limit", s.min_tick)
+                self._ensure(s, "max_limit", s.max_tick)
+            units = m.velocity_to_units(s.velocity_limit)
+            if m.role("velocity_limit") is not None:
+                if self._read(s, "velocity_limit") < units:
+                    self._write(s, "velocity_limit", units)
+            self._write(s, "speed", units)
+        bad = [st for st in self.read_status() if not st.ok]
+        if bad:
+            st = bad[0]
+            raise ServoFaultError("hardware error before start: " +
+                                  "; ".join(b.describe() for b in bad), st.id, st.hardware_error)
+
+    def _ensure(self, spec: ServoSpec, role: str, value: int) -> None:
+        if self._read(spec, role) != value:
+            self.log(f"{spec.label}: writing {spec.model.role(role).name} = {value}")
+            self._write(spec, role, value)
+
+    @_guarded
+    def enable_torque(self) -> None:
+        """Hold the present positions (clamped into the limits), then torque on."""
+        self._need_open()
+        present = self.read_ticks()
+        self._send_goal_ticks(present)
+        for s in self.map.servos:
+            self._write(s, "torque", 1)
+        self.torque_on = True
+
+    def disable_torque(self, strict: bool = False) -> tuple[int, ...]:
+        """Torque off on every servo. Returns the ids that did not confirm (non-strict)."""
+        if not self.is_open:
+            return tuple(s.id for s in self.map.servos)
+        failed = []
+        for s in self.map.servos:
+            try:
+                self._write(s, "torque", 0, check_alert=False)  # an alert must not block it
+            except ServoError:
+                if strict:
+                    raise
+                failed.append(s.id)
+        self.torque_on = False
+        self.unconfirmed_torque_off = tuple(failed)
+        if failed:
+            self.log("torque off not confirmed by " + ", ".join(self._label(i) for i in failed))
+        return tuple(failed)
+
+    def emergency_stop(self) -> None:
+        """Best effort torque off: broadcast, then each servo once. Never raises."""
+        port, ph = self._port, self._ph
+        if port is None or ph is None or not getattr(port, "is_open", False):
+            return
+        port.is_using = False  # an interrupted transaction may have left the port busy
+        sent = set()
+        failed = []
+        for s in self.map.servos:
+            it = s.model.role("torque")
+            if it.address not in sent:
+                try:
+                    ph.write1ByteTxOnly(port, P.BROADCAST_ID, it.address, 0)
+                except Exception:  # noqa: BLE001
+                    pass
+                sent.add(it.address)
+            try:
+                result, error = ph.write1ByteTxRx(port, s.id, it.address, 0)
+                if result != COMM_SUCCESS:
+                    failed.append(s.id)
+            except Exception:  # noqa: BLE001
+                failed.append(s.id)
+        self.torque_on = False
+        self.unconfirmed_torque_off = tuple(failed)
+        if failed:
+            self.log("torque off not confirmed by " + ", ".join(self._label(i) for i in failed))
+
+    # ------------------------------------------------------------------ goals
+    def _send_goal_ticks(self, ticks: Mapping[int, int]) -> None:
+        """THE place goals leave the driver: clamp to the map's limits, then sync write."""
+        sdk = self._sdk
+        for (addr, size), specs in self._goal_groups.items():
+            group = sdk.GroupSyncWrite(self._port, self._ph, addr, size)
+            for s in specs:
+                if s.id not in ticks:
+                    continue
+                t = s.clamp_ticks(ticks[s.id])
+                self._last_goal[s.id] = t
+                group.addParam(s.id, list((t & ((1 << (8 * size)) - 1)).to_bytes(size, "little")))
+            if not group.data_dict:
+                continue
+            result = None
+            for attempt in range(self.retries):
+                if attempt:
+                    self.retry_count += 1
+                result = group.txPacket()
+                if result == COMM_SUCCESS:
+                    break
+            else:
+                ids = tuple(s.id for s in specs)
+                raise ServoCommError(f"sync write of goal positions failed after {self.retries} "
+                                     f"attempts: {self._ph.getTxRxResult(result)}", ids)
+
+    @_guarded
+    def write_angles(self, angles: np.ndarray) -> dict[int, int]:
+        """Send joint angles (S,) in map order; returns the goal ticks actually sent."""
+        self._need_open()
+        ticks = self.map.to_ticks(self.map.clamp(angles))
+        goals = {s.id: int(t) for s, t in zip(self.map.servos, ticks, strict=True)}
+        self._send_goal_ticks(goals)
+        return goals
+
+    # ------------------------------------------------------------------ reading
+    @_guarded
+    def read_ticks(self) -> dict[int, int]:
+        """Present positions (ticks) of every servo."""
+        self._need_open()
+        return self._read_role_all("present")
+
+    def read_angles(self) -> np.ndarray:
+        t = self.read_ticks()
+        return self.map.from_ticks(t[s.id] for s in self.map.servos)
+
+    def _read_role_all(self, role: str) -> dict[int, int]:
+        out: dict[int, int] = {}
+        if self.map.protocol == 2.0:
+            groups: dict[tuple[int, int, bool], list[ServoSpec]] = {}
+            for s in self.map.servos:
+                it = s.model.role(role)
+                if it is not None:
+                    groups.setdefault((it.address, it.size, it.signed), []).append(s)
+            for (addr, size, signed), specs in groups.items():
+                out.update(self._sync_read(specs, addr, size, signed, role))
+        else:
+            for s in self.map.servos:
+                if s.model.role(role) is not None:
+                    out[s.id] = self._read(s, role)
+        return out
+
+    def _sync_read(self, specs: list[ServoSpec], addr: int, size: int, signed: bool,
+                   role: str) -> dict[int, int]:
+        sdk = self._sdk
+        group = sdk.GroupSyncRead(self._port, self._ph, addr, size)
+        for s in specs:
+            group.addParam(s.id)
+        for attempt in range(self.retries):
+            if attempt:
+                self.retry_count += 1
+            if group.txRxPacket() == COMM_SUCCESS:
+                out = {}
+                for s in specs:
+                    raw = group.getData(s.id, addr, size)
+                    out[s.id] = _signed(raw, size) if signed else raw
+                return out
+        # The sync read keeps failing: ask each servo alone to find the culprit(s).
+        out, dead = {}, []
+        for s in specs:
+            try:
+                out[s.id] = self._read(s, role, check_alert=False)
+            except ServoCommError:
+                dead.append(s)
+        if dead:
+            raise ServoCommError(
+                f"{', '.join(s.label for s in dead)} stopped answering (reading "
+                f"{dead[0].model.role(role).name}, {self.retries} attempts)",
+                tuple(s.id for s in dead))
+        return out
+
+    @_guarded
+    def read_status(self) -> list[ServoStatus]:
+        """Hardware error status and temperature of every servo."""
+        self._need_open()
+        if self.map.protocol == 2.0:
+            temps = self._read_role_all("temperature")
+            errs = self._read_role_all("hardware_error")
+        else:  # Protocol 1.0: the alert bits come with every status packet
+            temps, errs = {}, {}
+            ph, port = self._ph, self._port
+            for s in self.map.servos:
+                it = s.model.role("temperature")
+                seen = [0]
+
+                def call(s=s, it=it, seen=seen):
+                    value, result, error = ph.read1ByteTxRx(port, s.id, it.address)
+                    seen[0] = error
+                    return value, result, error & ~_P1_HARDWARE_BITS
+
+                temps[s.id] = self._txrx(s.id, "reading present_temperature", call,
+                                         check_alert=False)
+                errs[s.id] = seen[0] & _P1_HARDWARE_BITS
+        return [ServoStatus(s.id, s.joint, errs.get(s.id, 0), temps.get(s.id))
+                for s in self.map.servos]
+
+    def check_status(self) -> list[ServoStatus]:
+        """Read the status and raise :class:`ServoFaultError` on a fault or overheating."""
+        status = self.read_status()
+        for st in status:
+            if not st.ok:
+                raise ServoFaultError(f"{self._label(st.id)}: hardware error: "
+                                      f"{describe_hardware_error(st.hardware_error)}",
+                                      st.id, st.hardware_error)
+            if st.temperature is not None and st.temperature > self.map.temperature_limit:
+                raise ServoFaultError(f"{self._label(st.id)}: temperature {st.temperature} C "
+                                      f"exceeds the map's limit {self.map.temperature_limit:g} C",
+                                      st.id)
+        return status
+
+    # ------------------------------------------------------------------ streaming
+    @_guarded
+    def play(self, angles: np.ndarray, fps: float, *, rate_hz: float | None = None,
+             settle: bool = True, settle_timeout: float = 5.0, tolerance: int = 1,
+             on_cycle: Callable[[int, dict[int, int]], None] | None = None) -> PlaybackReport:
+        """Stream joint-angle frames (T, S) sampled at ``fps`` to the servos.
+
+        Frames are interpolated to ``rate_hz`` (default: the map's), clamped to the limits
+        and rate-limited by each servo's velocity limit, starting from the present
+        positions. With ``settle`` the final pose is held until every servo is within
+        ``tolerance`` ticks of it (or ``settle_timeout`` seconds pass).
+        """
+        self._need_open()
+        if not self.torque_on:
+            raise ServoError("torque is off: call enable_torque() (or use the driver as a "
+                             "context manager) before play()")
+        frames = np.asarray(angles, dtype=float)
+        if frames.ndim != 2 or frames.shape[1] != len(self.map):
+            raise ServoError(f"angles must have shape (T, {len(self.map)}), got {frames.shape}")
+        rate = float(rate_hz or self.map.rate_hz)
+        dt = 1.0 / rate
+        targets_raw = resample(frames, fps, rate)
+        targets = self.map.clamp(targets_raw)
+        report = PlaybackReport(frames=frames.shape[0], rate_hz=rate,
+                                clamped=int(np.count_nonzero(targets != targets_raw)))
+        retries0 = self.retry_count
+        present = self.read_ticks()
+        cmd = self.map.clamp(self.map.from_ticks(present[s.id] for s in self.map.servos))
+        vmax = self.map.velocity_limits
+        start = self.clock()
+        cycle = 0
+
+        def step(target: np.ndarray) -> dict[int, int]:
+            nonlocal cmd, cycle
+            new = self.map.clamp(limit_step(cmd, target, vmax, dt))
+            report.velocity_limited += int(np.count_nonzero(np.abs(new - target) > 1e-12))
+            cmd = new
+            goals = self._write_angles_unguarded(cmd)
+            pos = self.read_ticks()
+            report.max_tracking_error = max(report.max_tracking_error,
+                                            max(abs(pos[i] - goals[i]) for i in goals))
+            if (cycle + 1) % self.status_every == 0:
+                self.check_status()
+            if on_cycle is not None:
+                on_cycle(cycle, pos)
+            cycle += 1
+            due = start + cycle * dt
+            now = self.clock()
+            if now > due + 1e-9:
+                report.overruns += 1
+            else:
+                self.sleep(due - now)
+            return pos
+
+        pos = present
+        for target in targets:
+            pos = step(target)
+        final = targets[-1]
+        final_goals = {s.id: int(t) for s, t in zip(self.map.servos, self.map.to_ticks(final),
+                                                    strict=True)}
+        if settle:
+            # finish the velocity-limited approach, then wait for the servos to arrive
+            gap = float(np.max(np.abs(final - cmd) / vmax)) if len(vmax) else 0.0
+            for _ in range(int(math.ceil(gap * rate)) + 1):
+                if np.allclose(cmd, final, atol=1e-12):
+                    break
+                pos = step(final)
+            deadline = self.clock() + settle_timeout
+            while True:
+                if all(abs(pos[i] - g) <= tolerance for i, g in final_goals.items()):
+                    report.settled = True
+                    break
+                if self.clock() >= deadline:
+                    break
+                self.sleep(dt)
+                pos = self.read_ticks()
+            self.check_status()
+        report.cycles = cycle
+        report.duration = self.clock() - start
+        report.retries = self.retry_count - retries0
+        report.final_goal = final_goals
+        report.final_present = dict(pos)
+        self.log(report.summary())
+        return report
+
+    def _write_angles_unguarded(self, angles: np.ndarray) -> dict[int, int]:
+        """Like :meth:`write_angles` without the guard (used inside guarded loops)."""
+        ticks = self.map.to_ticks(self.map.clamp(angles))
+        goals = {s.id: int(t) for s, t in zip(self.map.servos, ticks, strict=True)}
+        self._send_goal_ticks(goals)
+        return goals
+
+
+def _signed(raw: int, size: int) -> int:
+    bits = 8 * size
+    raw &= (1 << bits) - 1
+    return raw - (1 << bits) if raw >= 1 << (bits - 1) else raw
+
+
+# ---------------------------------------------------------------------- scanning
+@dataclass(frozen=True)
+class FoundServo:
+    id: int
+    model_number: int
+    firmware: int | None
+    baudrate: int
+
+    @property
+    def model_name(self) -> str:
+        m = MODEL_BY_NUMBER.get(self.model_number)
+        return m.name if m else f"unknown model {self.model_number}"
+
+
+def scan_bus(port: str | MockBus, *, protocol: float = 2.0,
+             baudrates: Iterable[int] = (2_000_000, 1_000_000, 57_600),
+             ids: Iterable[int] | None = None,
+             latency_timer_ms: float | None = None) -> list[FoundServo]:
+    """Find servos: broadcast ping (Protocol 2.0) or a ping per id (1.0), per baud rate."""
+    sdk = require_sdk()
+    found: list[FoundServo] = []
+    for baud in baudrates:
+        if isinstance(port, MockBus):
+            ph = port.port_handler("mock", latency_timer_ms)
+        else:
+            ph = make_port_handler(str(port), latency_timer_ms)
+        ph.baudrate = baud
+        try:
+            ok = ph.openPort()
+        except Exception as exc:
+            raise ServoCommError(f"cannot open servo port {port}: {exc}") from exc
+        if not ok:
+            raise ServoCommError(f"cannot open servo port {port} at {baud} baud")
+        pk = sdk.PacketHandler(protocol)
+        try:
+            if protocol == 2.0 and ids is None:
+                data, result = pk.broadcastPing(ph)
+                for sid, (number, fw) in sorted((data or {}).items()):
+                    found.append(FoundServo(sid, number, fw, baud))
+            else:
+                for sid in (ids if ids is not None else range(0, 253)):
+                    number, result, _ = pk.ping(ph, sid)
+                    if result == COMM_SUCCESS:
+                        found.append(FoundServo(sid, number, None, baud))
+        finally:
+            ph.closePort()
+    return found

@@ -1,0 +1,48 @@
+"""Errors of the servo path. All derive from :class:`topoik_robot.errors.ServoError`."""
+
+from __future__ import annotations
+
+from ..errors import ServoError
+
+
+class ServoMapError(ServoError, ValueError):
+    """A servo map (TOML) is malformed; the message names the file and the servo."""
+
+
+class ServoCommError(ServoError):
+    """A servo did not answer (or answered garbage) after the bounded number of retries.
+
+    ``servo_ids`` lists the servos that could not be reached.
+    """
+
+    def __init__(self, message: str, servo_ids: tuple[int, ...] = ()) -> None:
+        super().__init__(message)
+        self.servo_ids = tuple(servo_ids)
+
+
+class ServoFaultError(ServoError):
+    """A servo reported a fault: hardware error status, overheating, a refused command.
+
+    ``servo_id`` is the servo, ``bits`` the hardware error status (0 when not applicable).
+    """
+
+    def __init__(self, message: str, servo_id: int | None = None, bits: int = 0) -> None:
+        super().__init__(message)
+        self.servo_id = servo_id
+        self.bits = bits
+
+
+class ServoDependencyError(ServoError, ImportError):
+    """The optional ``servo`` extra (dynamixel-sdk, pyserial) is not installed."""
+
+
+def require_sdk():
+    """Import ``dynamixel_sdk`` lazily with a clear error when the extra is missing."""
+    try:
+        import dynamixel_sdk  # noqa: PLC0415
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise ServoDependencyError(
+            "the servo path needs the optional 'servo' extra: pip install 'topoik-robot[servo]' "
+            f"(dynamixel-sdk, pyserial); import failed: {exc}"
+        ) from exc
+    return dynamixel_sdk

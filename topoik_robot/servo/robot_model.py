@@ -1,0 +1,95 @@
+"""The servo humanoid's MuJoCo model: joint angles -> qpos, bone directions, self-penetration."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .._resources import data_path
+from ..errors import ModelError
+from .errors import ServoMapError
+
+#: Bone endpoints of the servo humanoid (body origins), as (start, end) body names.
+BONES: dict[str, tuple[str, str]] = {
+    "rupper": ("r_sho_roll_link", "r_el_link"),
+    "lupper": ("l_sho_roll_link", "l_el_link"),
+    "rthigh": ("r_hip_pitch_link", "r_knee_link"),
+    "lthigh": ("l_hip_pitch_link", "l_knee_link"),
+    "rshin": ("r_knee_link", "r_ank_pitch_link"),
+    "lshin": ("l_knee_link", "l_ank_pitch_link"),
+}
+
+
+@dataclass(frozen=True)
+class Contact:
+    geom1: str
+    geom2: str
+    depth: float  # metres, positive = penetration
+
+
+class ServoHumanoid:
+    """The robot MJCF (default ``models/servo_humanoid.xml``) for checks of servo poses."""
+
+    def __init__(self, path: str | Path | None = None, root_body: str = "body_link") -> None:
+        self.path = Path(path) if path is not None else data_path("models", "servo_humanoid.xml")
+        try:
+            self.model = mujoco.MjModel.from_xml_path(str(self.path))
+        except ValueError as exc:
+            raise ModelError(f"cannot load robot MJCF {self.path}: {exc}") from exc
+        m = self.model
+        self.data = mujoco.MjData(m)
+        self._qadr = {}
+        for j in range(m.njnt):
+            if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE:
+                name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+                self._qadr[name] = int(m.jnt_qposadr[j])
+        self.joint_names = list(self._qadr)
+        self.root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, root_body)
+        if self.root < 0:
+            raise ModelError(f"{self.path}: no body {root_body!r}")
+
+    def qpos(self, joint_angles: dict[str, float]) -> np.ndarray:
+        """qpos with the root at the model's rest placement and the given joint angles."""
+        q = self.model.qpos0.copy()
+        for name, a in joint_angles.items():
+            if name not in self._qadr:
+                raise ServoMapError(f"robot model {self.path.name} has no joint {name!r}")
+            q[self._qadr[name]] = a
+        return q
+
+    def qpos_from_map(self, servo_map: object, angles: np.ndarray) -> np.ndarray:
+        return self.qpos(servo_map.angles_by_joint(angles))
+
+    def kinematics(self, qpos: np.ndarray) -> mujoco.MjData:
+        d = self.data
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, d)
+        return d
+
+    def bone_directions(self, qpos: np.ndarray) -> dict[str, np.ndarray]:
+        """Unit bone directions in the torso frame."""
+        d = self.kinematics(qpos)
+        R = d.xmat[self.root].reshape(3, 3)
+        out = {}
+        for bone, (a, b) in BONES.items():
+            ia = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, a)
+            ib = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, b)
+            v = R.T @ (d.xpos[ib] - d.xpos[ia])
+            out[bone] = v / np.linalg.norm(v)
+        return out
+
+    def penetrations(self, qpos: np.ndarray, tolerance: float = 0.01) -> list[Contact]:
+        """Contacts deeper than ``tolerance`` (m) among the non-excluded geom pairs."""
+        m, d = self.model, self.data
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
+        out = []
+        for c in d.contact[: d.ncon]:
+            if c.dist < -tolerance:
+                out.append(Contact(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, c.geom1) or "",
+                                   mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, c.geom2) or "",
+                                   float(-c.dist)))
+        return out
