@@ -5,10 +5,10 @@
   Hinges <bone>_rx|ry|rz have the ASF axis frames as axes and are declared z, y, x so
   the body rotation is Rz Ry Rx (AMC fixed-axis XYZ). Ranges in degrees.
   Collision: capsules with radius 70-100 % of the real segment radius (circumference /
-  2 pi, ANSUR II male means, Gordon et al. 2014); boxes for torso, hands and feet at
-  about 85-90 % of ANSUR breadths/depths; a sphere for the head. Only anatomically
-  adjacent parts are exempt from contact (parent-child pairs by MuJoCo's filterparent,
-  the rest in <contact><exclude>).
+  2 pi, ANSUR II male means, Gordon et al. 2014); ellipsoids for the torso, boxes for
+  pelvis, hands and feet (sizes from ANSUR, see the script); a sphere for the head.
+  Only anatomically adjacent parts are exempt from contact (parent-child pairs by
+  MuJoCo's filterparent, the rest in <contact><exclude>).
 -->
 <mujoco model="topoik_humanoid">
   <compiler angle="degree" autolimits="true"/>
@@ -20,28 +20,28 @@
     <default class="body"/>
   </default>
   <worldbody>
-    <body name="root" pos="0 0 0.9823">
+    <body name="root" pos="0 0 0.9873">
       <freejoint name="root"/>
-      <geom name="root_pelvis" type="box" pos="0.01 0 -0.045" size="0.1 0.15 0.075"/>
+      <geom name="root_pelvis" type="box" pos="0.01 0 -0.045" size="0.1 0.12 0.075"/>
       <body name="lhipjoint" pos="0 0 0">
         <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
         <body name="lfemur" pos="0.0439 0.0899 -0.1019">
           <joint name="lfemur_rz" axis="1 0 0" range="-70 80"/>
           <joint name="lfemur_ry" axis="0 -0.342 0.9397" range="-80 80"/>
           <joint name="lfemur_rx" axis="0 0.9397 0.342" range="-170 35"/>
-          <geom name="lfemur_thigh" class="body" type="capsule" size="0.072" fromto="0 0 0 0 0.0781 -0.2146"/> <!-- r 72 mm = 72% of real 100 mm -->
-          <geom name="lfemur_lower_thigh" class="body" type="capsule" size="0.052" fromto="0 0.0781 -0.2146 0 0.1306 -0.3589"/> <!-- r 52 mm = 81% of real 64 mm -->
+          <geom name="lfemur_thigh" class="body" type="capsule" size="0.0705" fromto="0 0 0 0 0.0781 -0.2146"/> <!-- r 70 mm = 71% of real 100 mm -->
+          <geom name="lfemur_lower_thigh" class="body" type="capsule" size="0.0455" fromto="0 0.0781 -0.2146 0 0.1306 -0.3589"/> <!-- r 46 mm = 71% of real 64 mm -->
           <body name="ltibia" pos="0 0.142 -0.3901">
             <joint name="ltibia_rx" axis="0 0.9397 0.342" range="-10 170"/>
-            <geom name="ltibia_calf" class="body" type="capsule" size="0.046" fromto="0 0.0121 -0.0332 0 0.1298 -0.3566"/> <!-- r 46 mm = 74% of real 62 mm -->
+            <geom name="ltibia_calf" class="body" type="capsule" size="0.0442" fromto="0 0.0121 -0.0332 0 0.1298 -0.3566"/> <!-- r 44 mm = 71% of real 62 mm -->
             <body name="lfoot" pos="0 0.1509 -0.4146">
               <joint name="lfoot_rz" axis="0 -0.342 0.9397" range="-80 50"/>
               <joint name="lfoot_rx" axis="0 0.9397 0.342" range="-60 100"/>
-              <geom name="lfoot_foot" type="box" size="0.043 0.024" fromto="-0.055 0 -0.033 0.1198 0.0096 -0.041"/>
+              <geom name="lfoot_foot" type="box" size="0.036 0.024" fromto="-0.055 0 -0.033 0.1198 0.0096 -0.041"/>
               <site name="lfoot" pos="0.1198 0.0096 -0.0263"/>
               <body name="ltoes" pos="0.1198 0.0096 -0.0263">
                 <joint name="ltoes_rx" axis="0 0.9397 0.342" range="-100 65"/>
-                <geom name="ltoes_toes" type="box" pos="0.0278 0 -0.0247" size="0.035 0.04 0.011"/>
+                <geom name="ltoes_toes" type="box" pos="0.0278 0 -0.0247" size="0.035 0.033 0.011"/>
                 <site name="ltoes_tip" pos="0.0619 0 0"/>
               </body>
             </body>
@@ -54,19 +54,19 @@
           <joint name="rfemur_rz" axis="1 0 0" range="-80 70"/>
           <joint name="rfemur_ry" axis="0 0.342 0.9397" range="-80 80"/>
           <joint name="rfemur_rx" axis="0 0.9397 -0.342" range="-170 30"/>
-          <geom name="rfemur_thigh" class="body" type="capsule" size="0.072" fromto="0 0 0 0 -0.0787 -0.2162"/> <!-- r 72 mm = 72% of real 100 mm -->
-          <geom name="rfemur_lower_thigh" class="body" type="capsule" size="0.052" fromto="0 -0.0787 -0.2162 0 -0.1316 -0.3617"/> <!-- r 52 mm = 81% of real 64 mm -->
+          <geom name="rfemur_thigh" class="body" type="capsule" size="0.0705" fromto="0 0 0 0 -0.0787 -0.2162"/> <!-- r 70 mm = 71% of real 100 mm -->
+          <geom name="rfemur_lower_thigh" class="body" type="capsule" size="0.0455" fromto="0 -0.0787 -0.2162 0 -0.1316 -0.3617"/> <!-- r 46 mm = 71% of real 64 mm -->
           <body name="rtibia" pos="0 -0.1431 -0.3931">
             <joint name="rtibia_rx" axis="0 0.9397 -0.342" range="-10 170"/>
-            <geom name="rtibia_calf" class="body" type="capsule" size="0.046" fromto="0 -0.012 -0.033 0 -0.1292 -0.3551"/> <!-- r 46 mm = 74% of real 62 mm -->
+            <geom name="rtibia_calf" class="body" type="capsule" size="0.0442" fromto="0 -0.012 -0.033 0 -0.1292 -0.3551"/> <!-- r 44 mm = 71% of real 62 mm -->
             <body name="rfoot" pos="0 -0.1503 -0.4129">
               <joint name="rfoot_rz" axis="0 0.342 0.9397" range="-60 80"/>
               <joint name="rfoot_rx" axis="0 0.9397 -0.342" range="-65 100"/>
-              <geom name="rfoot_foot" type="box" size="0.043 0.024" fromto="-0.055 0 -0.033 0.1216 -0.0124 -0.041"/>
+              <geom name="rfoot_foot" type="box" size="0.036 0.024" fromto="-0.055 0 -0.033 0.1216 -0.0124 -0.041"/>
               <site name="rfoot" pos="0.1216 -0.0124 -0.0341"/>
               <body name="rtoes" pos="0.1216 -0.0124 -0.0341">
                 <joint name="rtoes_rx" axis="0 0.9397 -0.342" range="-100 70"/>
-                <geom name="rtoes_toes" type="box" pos="0.0286 0 -0.0169" size="0.035 0.04 0.011"/>
+                <geom name="rtoes_toes" type="box" pos="0.0286 0 -0.0169" size="0.035 0.033 0.011"/>
                 <site name="rtoes_tip" pos="0.0635 0 0"/>
               </body>
             </body>
@@ -77,27 +77,27 @@
         <joint name="lowerback_rz" axis="1 0 0" range="-40 40"/>
         <joint name="lowerback_ry" axis="0 0 1" range="-40 40"/>
         <joint name="lowerback_rx" axis="0 1 0" range="-30 60"/>
-        <geom name="lowerback_abdomen" type="box" pos="-0.0064 0 0.0653" size="0.092 0.125 0.065"/>
+        <geom name="lowerback_abdomen" type="ellipsoid" pos="-0.0064 0 0.0653" size="0.106 0.1375 0.091"/>
         <body name="upperback" pos="-0.0116 0 0.1188">
           <joint name="upperback_rz" axis="1 0 0" range="-40 40"/>
           <joint name="upperback_ry" axis="0 0 1" range="-40 40"/>
           <joint name="upperback_rx" axis="0 1 0" range="-30 55"/>
-          <geom name="upperback_lower_chest" type="box" pos="0.0041 0.0005 0.0597" size="0.1 0.13 0.06"/>
+          <geom name="upperback_lower_chest" type="ellipsoid" pos="0.0041 0.0005 0.0597" size="0.115 0.143 0.084"/>
           <body name="thorax" pos="-0.0019 0.0011 0.1194">
             <joint name="thorax_rz" axis="1 0 0" range="-40 40"/>
             <joint name="thorax_ry" axis="0 0 1" range="-40 40"/>
             <joint name="thorax_rx" axis="0 1 0" range="-30 55"/>
-            <geom name="thorax_upper_chest" type="box" pos="0.0017 0.0005 0.0544" size="0.095 0.128 0.07"/>
+            <geom name="thorax_upper_chest" type="ellipsoid" pos="0.0017 0.0005 0.0544" size="0.109 0.141 0.098"/>
             <body name="lowerneck" pos="0.0037 0.001 0.121">
               <joint name="lowerneck_rz" axis="1 0 0" range="-45 40"/>
               <joint name="lowerneck_ry" axis="0 0 1" range="-40 40"/>
               <joint name="lowerneck_rx" axis="0 1 0" range="-35 55"/>
-              <geom name="lowerneck_neck" class="body" type="capsule" size="0.048" fromto="0 0 0 0.0093 -0.0021 0.0966"/> <!-- r 48 mm = 76% of real 64 mm -->
+              <geom name="lowerneck_neck" class="body" type="capsule" size="0.046" fromto="0 0 0 0.0093 -0.0021 0.0966"/> <!-- r 46 mm = 72% of real 64 mm -->
               <body name="upperneck" pos="0.0093 -0.0021 0.0966">
                 <joint name="upperneck_rz" axis="1 0 0" range="-40 60"/>
                 <joint name="upperneck_ry" axis="0 0 1" range="-40 40"/>
                 <joint name="upperneck_rx" axis="0 1 0" range="-35 55"/>
-                <geom name="upperneck_neck" class="body" type="capsule" size="0.048" fromto="0 0 0 -0.0097 0.0023 0.0961"/> <!-- r 48 mm = 76% of real 64 mm -->
+                <geom name="upperneck_neck" class="body" type="capsule" size="0.046" fromto="0 0 0 -0.0097 0.0023 0.0961"/> <!-- r 46 mm = 72% of real 64 mm -->
                 <body name="head" pos="-0.0097 0.0023 0.0961">
                   <joint name="head_rz" axis="1 0 0" range="-40 45"/>
                   <joint name="head_ry" axis="0 0 1" range="-40 40"/>
@@ -115,17 +115,17 @@
                 <joint name="lhumerus_rz" axis="-0.866 0 -0.5" range="-100 130"/>
                 <joint name="lhumerus_ry" axis="0 -1 0" range="-100 100"/>
                 <joint name="lhumerus_rx" axis="0.5 0 -0.866" range="-105 110"/>
-                <geom name="lhumerus_upper_arm" class="body" type="capsule" size="0.042" fromto="0 0.0296 0 0 0.2663 0"/> <!-- r 42 mm = 74% of real 57 mm -->
+                <geom name="lhumerus_upper_arm" class="body" type="capsule" size="0.0405" fromto="0 0.0296 0 0 0.2663 0"/> <!-- r 40 mm = 71% of real 57 mm -->
                 <body name="lradius" pos="0 0.2959 0">
                   <joint name="lradius_rx" axis="0.5 0 -0.866" range="-10 170"/>
-                  <geom name="lradius_forearm" class="body" type="capsule" size="0.034" fromto="0 0.0096 0 0 0.1926 0"/> <!-- r 34 mm = 71% of real 48 mm -->
+                  <geom name="lradius_forearm" class="body" type="capsule" size="0.0337" fromto="0 0.0096 0 0 0.1926 0"/> <!-- r 34 mm = 71% of real 48 mm -->
                   <body name="lwrist" pos="0 0.1926 0">
                     <joint name="lwrist_ry" axis="0 -1 0" range="-180 95"/>
-                    <geom name="lwrist_wrist" class="body" type="capsule" size="0.027" fromto="0 0 0 0 0.0771 0"/> <!-- r 27 mm = 97% of real 28 mm -->
+                    <geom name="lwrist_wrist" class="body" type="capsule" size="0.022" fromto="0 0 0 0 0.0771 0"/> <!-- r 22 mm = 79% of real 28 mm -->
                     <body name="lhand" pos="0 0.0963 0">
                       <joint name="lhand_rz" axis="0 0 1" range="-55 80"/>
                       <joint name="lhand_rx" axis="-1 0 0" range="-100 100"/>
-                      <geom name="lhand_palm" type="box" pos="0 0.085 0" size="0.04 0.085 0.0135"/> <!-- hand length 193, breadth 89 mm -->
+                      <geom name="lhand_palm" type="box" pos="0 0.07 0" size="0.04 0.065 0.011"/> <!-- hand length 193, breadth 89 mm -->
                       <site name="lhand" pos="0 0.09 0"/>
                     </body>
                   </body>
@@ -140,17 +140,17 @@
                 <joint name="rhumerus_rz" axis="-0.866 0 -0.5" range="-130 100"/>
                 <joint name="rhumerus_ry" axis="0 1 0" range="-150 100"/>
                 <joint name="rhumerus_rx" axis="-0.5 0 0.866" range="-100 115"/>
-                <geom name="rhumerus_upper_arm" class="body" type="capsule" size="0.042" fromto="0 -0.0308 0 0 -0.2768 0"/> <!-- r 42 mm = 74% of real 57 mm -->
+                <geom name="rhumerus_upper_arm" class="body" type="capsule" size="0.0405" fromto="0 -0.0308 0 0 -0.2768 0"/> <!-- r 40 mm = 71% of real 57 mm -->
                 <body name="rradius" pos="0 -0.3075 0">
                   <joint name="rradius_rx" axis="-0.5 0 0.866" range="-10 170"/>
-                  <geom name="rradius_forearm" class="body" type="capsule" size="0.034" fromto="0 -0.0096 0 0 -0.1924 0"/> <!-- r 34 mm = 71% of real 48 mm -->
+                  <geom name="rradius_forearm" class="body" type="capsule" size="0.0337" fromto="0 -0.0096 0 0 -0.1924 0"/> <!-- r 34 mm = 71% of real 48 mm -->
                   <body name="rwrist" pos="0 -0.1924 0">
                     <joint name="rwrist_ry" axis="0 1 0" range="-180 115"/>
-                    <geom name="rwrist_wrist" class="body" type="capsule" size="0.027" fromto="0 0 0 0 -0.0769 0"/> <!-- r 27 mm = 97% of real 28 mm -->
+                    <geom name="rwrist_wrist" class="body" type="capsule" size="0.022" fromto="0 0 0 0 -0.0769 0"/> <!-- r 22 mm = 79% of real 28 mm -->
                     <body name="rhand" pos="0 -0.0962 0">
                       <joint name="rhand_rz" axis="0 0 1" range="-65 125"/>
                       <joint name="rhand_rx" axis="1 0 0" range="-100 100"/>
-                      <geom name="rhand_palm" type="box" pos="0 -0.085 0" size="0.04 0.085 0.0135"/> <!-- hand length 193, breadth 89 mm -->
+                      <geom name="rhand_palm" type="box" pos="0 -0.07 0" size="0.04 0.065 0.011"/> <!-- hand length 193, breadth 89 mm -->
                       <site name="rhand" pos="0 -0.09 0"/>
                     </body>
                   </body>

@@ -70,15 +70,34 @@ REAL_RADIUS = {
     "lower_thigh": 0.402 / (2 * np.pi), "calf": 0.391 / (2 * np.pi),
     "ankle": 0.224 / (2 * np.pi), "neck": 0.399 / (2 * np.pi),
 }
-CAPSULE = {  # segment -> (radius m, real-radius key)
-    "thigh": (0.072, "thigh"), "knee": (0.052, "lower_thigh"), "shank": (0.046, "calf"),
-    "upper_arm": (0.042, "upper_arm"), "forearm": (0.034, "forearm"),
-    "distal_forearm": (0.027, "wrist"), "neck": (0.048, "neck"),
+CAPSULE = {  # segment -> (radius m, real-radius key); near the 70 % floor where limbs meet
+    "thigh": (0.0705, "thigh"), "knee": (0.0455, "lower_thigh"), "shank": (0.0442, "calf"),
+    "upper_arm": (0.0405, "upper_arm"), "forearm": (0.0337, "forearm"),
+    "distal_forearm": (0.022, "wrist"), "neck": (0.046, "neck"),
 }
-# Boxes and the head sphere (half sizes, m): torso breadth/depth at about 85 % of ANSUR
-# chest breadth 332 / depth 256, waist breadth 322 / depth 248, hip breadth 360 mm; hand
-# breadth 89, thickness ~30, length 193 mm; foot length 270, breadth 102 mm; head
-# circumference 574 mm (r 91 mm).
+# Where capsules lie along their bone: (start, end) as fractions of the bone vector.
+CAPSULE_SPAN = {
+    "thigh": (0.0, 0.55), "knee": (0.55, 0.92), "shank": (0.08, 0.86), "neck": (0.0, 1.0),
+    "upper_arm": (0.1, 0.9), "forearm": (0.05, 1.0), "distal_forearm": (0.0, 0.8),
+}
+# Torso: ellipsoids (semi-axes below: depth x, breadth y, height z) overlapping along the
+# spine; an ellipse has no corners for a forearm crossing the chest to catch on. Breadths
+# about 85 % of ANSUR chest breadth 332 / waist breadth 322 mm at their widest, depths
+# about 90 % of chest depth 256 / waist depth 248 mm. Pelvis box: hip breadth 360 mm is
+# at the greater trochanters, which the thigh capsules cover, so the box spans 240 mm.
+# Hand: breadth 89, thickness ~30, length 193 mm open; the palm box spans 130 mm (a
+# relaxed or closed hand curls its fingers). Foot length 270, breadth 102 mm (box 72 mm,
+# toes 66 mm). Head circumference 574 mm (r 91 mm).
+BOX = {  # name -> (fraction along bone, offset (3,), half sizes / semi-axes (3,))
+    "pelvis": (0.0, (0.01, 0.0, -0.045), (0.1, 0.12, 0.075)),
+    "abdomen": (0.55, (0.0, 0.0, 0.0), (0.106, 0.1375, 0.091)),
+    "lower_chest": (0.5, (0.005, 0.0, 0.0), (0.115, 0.143, 0.084)),
+    "upper_chest": (0.45, (0.0, 0.0, 0.0), (0.109, 0.141, 0.098)),
+    "toes": (0.45, (0.0, 0.0, 0.012), (0.035, 0.033, 0.011)),
+}
+TORSO_SHAPE = "ellipsoid"  # "box" or "ellipsoid" (semi-axes = the BOX half sizes)
+PALM = (0.07, (0.04, 0.065, 0.011))  # centre along the hand direction (m), half sizes
+FOOT = (0.036, 0.024)  # half breadth, half height of the foot box (heel to ball)
 HEAD_RADIUS = 0.085
 
 
@@ -127,10 +146,10 @@ def build(asf_dir: Path) -> str:
     add = out.append
 
     def cap(body: str, a: float, b: float, r: float, key: str, cls: str = "body",
-            offset=np.zeros(3)) -> None:
+            offset=np.zeros(3), name: str | None = None) -> None:
         p0, p1 = a * vec[body] + offset, b * vec[body] + offset
         real = REAL_RADIUS[key]
-        add(f'<geom name="{body}_{key}" class="{cls}" type="capsule" size="{r:.3f}" '
+        add(f'<geom name="{body}_{name or key}" class="{cls}" type="capsule" size="{r:.4g}" '
             f'fromto="{fmt(p0)} {fmt(p1)}"/> <!-- r {r * 1000:.0f} mm = '
             f'{100 * r / real:.0f}% of real {real * 1000:.0f} mm -->')
 
@@ -142,46 +161,61 @@ def build(asf_dir: Path) -> str:
             add(f'<geom name="{body}_{name}" type="box" size="{fmt(half[:2])}" '
                 f'fromto="{fmt(a)} {fmt(b)}"/>')
 
+    def seg(body: str, segment: str, name: str, offset=np.zeros(3)) -> None:
+        """Capsule ``segment`` of CAPSULE/CAPSULE_SPAN on ``body``, geom ``<body>_<name>``."""
+        r, key = CAPSULE[segment]
+        a, b = CAPSULE_SPAN[segment]
+        cap(body, a, b, r, key, offset=offset, name=name)
+
+    def torso_box(body: str, name: str, v: np.ndarray) -> None:
+        frac, off, half = BOX[name]
+        if TORSO_SHAPE == "ellipsoid":
+            add(f'<geom name="{body}_{name}" type="ellipsoid" pos="{fmt(frac * v + np.array(off))}" '
+                f'size="{fmt(half)}"/>')
+        else:
+            box(body, name, frac * v + np.array(off), np.array(half))
+
     def geoms(body: str) -> None:
         v = vec[body]
         side = body[0]
         if body.endswith("femur"):
-            cap(body, 0.0, 0.55, CAPSULE["thigh"][0], "thigh")
-            cap(body, 0.55, 0.92, CAPSULE["knee"][0], "lower_thigh")
+            seg(body, "thigh", "thigh")
+            seg(body, "knee", "lower_thigh")
         elif body.endswith("tibia"):
-            cap(body, 0.08, 0.86, CAPSULE["shank"][0], "calf")
+            seg(body, "shank", "calf")
         elif body.endswith("foot"):
             # flat at rest: from 6 cm behind the ankle (heel) to the ball of the foot
             sole = -ankle_height + 0.012
             heel = np.array([-0.055, 0.0, sole + 0.03])
             ball = np.array([v[0], v[1], sole + 0.022])
-            box(body, "foot", None, np.array([0.043, 0.024]), axis_along=(heel, ball))
+            box(body, "foot", None, np.array(FOOT), axis_along=(heel, ball))
         elif body.endswith("toes"):
             sole = -ankle_height + 0.012 - vec[f"{side}foot"][2]
-            add(f'<geom name="{body}_toes" type="box" pos="{fmt(0.45 * v + [0, 0, sole + 0.012])}" '
-                f'size="{fmt([0.035, 0.04, 0.011])}"/>')
+            frac, off, half = BOX["toes"]
+            add(f'<geom name="{body}_toes" type="box" pos="{fmt(frac * v + off + [0, 0, sole])}" '
+                f'size="{fmt(half)}"/>')
         elif body == "lowerback":
-            box(body, "abdomen", 0.55 * v + [0.0, 0, 0], np.array([0.092, 0.125, 0.065]))
+            torso_box(body, "abdomen", v)
         elif body == "upperback":
-            box(body, "lower_chest", 0.5 * v + [0.005, 0, 0], np.array([0.1, 0.13, 0.06]))
+            torso_box(body, "lower_chest", v)
         elif body == "thorax":
-            box(body, "upper_chest", 0.45 * v + [0.0, 0, 0], np.array([0.095, 0.128, 0.07]))
+            torso_box(body, "upper_chest", v)
         elif body in ("lowerneck", "upperneck"):
-            cap(body, 0.0, 1.0, CAPSULE["neck"][0], "neck")
+            seg(body, "neck", "neck")
         elif body == "head":
             add(f'<geom name="head_skull" type="sphere" size="{HEAD_RADIUS}" '
                 f'pos="{fmt(0.8 * v + [0.015, 0, 0])}"/> <!-- head circumference 574 mm: r 91 mm -->')
         elif body.endswith("humerus"):
-            cap(body, 0.1, 0.9, CAPSULE["upper_arm"][0], "upper_arm")
+            seg(body, "upper_arm", "upper_arm")
         elif body.endswith("radius"):
-            cap(body, 0.05, 1.0, CAPSULE["forearm"][0], "forearm")
+            seg(body, "forearm", "forearm")
         elif body.endswith("wrist"):
-            cap(body, 0.0, 0.8, CAPSULE["distal_forearm"][0], "wrist")
+            seg(body, "distal_forearm", "wrist")
         elif body.endswith("hand"):
             d = v / np.linalg.norm(v)
             # palm down at rest: breadth along x (forward), thickness along z
-            add(f'<geom name="{body}_palm" type="box" pos="{fmt(0.085 * d)}" '
-                f'size="{fmt([0.04, 0.085, 0.0135])}"/> <!-- hand length 193, breadth 89 mm -->')
+            add(f'<geom name="{body}_palm" type="box" pos="{fmt(PALM[0] * d)}" '
+                f'size="{fmt(PALM[1])}"/> <!-- hand length 193, breadth 89 mm -->')
 
     def emit(body: str, depth: int) -> None:
         ind = "  " * depth
@@ -242,10 +276,10 @@ def build(asf_dir: Path) -> str:
         "  Hinges <bone>_rx|ry|rz have the ASF axis frames as axes and are declared z, y, x so",
         "  the body rotation is Rz Ry Rx (AMC fixed-axis XYZ). Ranges in degrees.",
         "  Collision: capsules with radius 70-100 % of the real segment radius (circumference /",
-        "  2 pi, ANSUR II male means, Gordon et al. 2014); boxes for torso, hands and feet at",
-        "  about 85-90 % of ANSUR breadths/depths; a sphere for the head. Only anatomically",
-        "  adjacent parts are exempt from contact (parent-child pairs by MuJoCo's filterparent,",
-        "  the rest in <contact><exclude>).",
+        "  2 pi, ANSUR II male means, Gordon et al. 2014); ellipsoids for the torso, boxes for",
+        "  pelvis, hands and feet (sizes from ANSUR, see the script); a sphere for the head.",
+        "  Only anatomically adjacent parts are exempt from contact (parent-child pairs by",
+        "  MuJoCo's filterparent, the rest in <contact><exclude>).",
         "-->",
         '<mujoco model="topoik_humanoid">',
         '  <compiler angle="degree" autolimits="true"/>',
@@ -260,8 +294,8 @@ def build(asf_dir: Path) -> str:
         "  <worldbody>",
         f'    <body name="root" pos="0 0 {root_z:.4f}">',
         '      <freejoint name="root"/>',
-        f'      <geom name="root_pelvis" type="box" pos="{fmt([0.01, 0, -0.045])}" '
-        f'size="{fmt([0.1, 0.15, 0.075])}"/>',
+        f'      <geom name="root_pelvis" type="box" pos="{fmt(BOX["pelvis"][1])}" '
+        f'size="{fmt(BOX["pelvis"][2])}"/>',
     ]
     for c in children["root"]:
         start = len(out)
@@ -271,7 +305,19 @@ def build(asf_dir: Path) -> str:
     for a, b in EXCLUDES:
         lines.append(f'    <exclude body1="{a}" body2="{b}"/>')
     lines += ["  </contact>", "</mujoco>", ""]
-    return "\n".join(lines)
+    xml = "\n".join(lines)
+    # The rest pose's legs are splayed, so the foot boxes tilt: lift the root until the
+    # lowest collision point at rest is exactly on the floor (no floor penetration at rest).
+    import mujoco
+
+    from topoik_robot.character import _geom_lowest
+
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    low = min(_geom_lowest(model, data, g) for g in range(model.ngeom))
+    old = f'<body name="root" pos="0 0 {root_z:.4f}">'
+    return xml.replace(old, f'<body name="root" pos="0 0 {root_z - low:.4f}">', 1)
 
 
 def _excludes() -> list[tuple[str, str]]:
