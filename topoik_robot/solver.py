@@ -325,7 +325,8 @@ class TopologyIK:
                 dl *= self.max_step / size
                 result.step_limited = True
             latent = latent + dl[:n]
-            glob = glob + dl[n:]
+            if n_global:
+                glob = glob + dl[n:]
             x = space.back_project(latent)
             candidate = self._place(vector_to_pose(x), frame, glob)
             clipped = ch.clip_to_ranges(candidate)

@@ -1,0 +1,79 @@
+"""Rendering: colliding bodies are drawn red where they are, clean poses have no red."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+import pytest
+
+from topoik_robot.audit import ContactAudit
+from topoik_robot.character import Character
+from topoik_robot import render
+
+
+@pytest.fixture(scope="module")
+def setup():
+    ch = Character()
+    audit = ContactAudit("basic")
+    try:
+        rdr = render.SceneRenderer(audit, width=320, height=320)
+    except render.RenderError as exc:
+        pytest.skip(f"no offscreen GL: {exc}")
+    yield ch, audit, rdr
+    rdr.close()
+
+
+def _crossed_legs(ch: Character) -> np.ndarray:
+    q = ch.standing_pose()
+    for name, deg in (("lfemur_rz", -30.0), ("rfemur_rz", 30.0)):
+        q[ch.hinge_qpos[ch.joint_index(name)]] = np.deg2rad(deg)
+    return q
+
+
+def test_penetrating_bodies_are_red_where_they_are(setup):
+    ch, audit, rdr = setup
+    q = _crossed_legs(ch)
+    rep = audit.check(q)
+    red = render.colliding_bodies(rep)
+    assert {"lfemur", "rfemur"} <= red  # the thighs pass through each other
+    img = rdr.render(q, render.METHOD_COLOURS["kinematic"], red)
+    seg = rdr.render(q, segmentation=True)
+    mask = render.red_mask(img)
+    geoms = np.flatnonzero(rdr.geom_mask(red))
+    where = np.isin(seg, geoms)
+    assert where.sum() > 200  # the colliding parts are in view
+    assert mask[where].mean() > 0.8  # and drawn red
+    assert mask[~where].mean() < 0.01  # nothing else is red
+
+
+def test_clean_pose_has_no_red(setup):
+    ch, audit, rdr = setup
+    q = ch.standing_pose()
+    rep = audit.check(q)
+    assert rep.ok
+    img = rdr.render(q, render.METHOD_COLOURS["topology"], render.colliding_bodies(rep),
+                     targets=[ch.site_position(q, "rhand")])
+    assert render.red_mask(img).sum() == 0
+    assert img.std() > 10  # not a blank picture
+
+
+def test_comparison_and_plot_files(setup, tmp_path):
+    ch, audit, rdr = setup
+    q0, q1 = ch.standing_pose(), _crossed_legs(ch)
+    img = render.render_comparison(rdr, {"topology": q0, "kinematic": q1},
+                                   {"topology": audit.check(q0), "kinematic": audit.check(q1)})
+    h, w = rdr.size
+    assert img.shape[0] == h and img.shape[1] > 2 * w
+    left, right = img[:, :w], img[:, -w:]
+    assert render.red_mask(left).sum() == 0 and render.red_mask(right).sum() > 200
+    path = render.save_png(img, tmp_path / "f" / "cmp.png")
+    from PIL import Image
+
+    assert Image.open(path).size == (img.shape[1], img.shape[0])
+    plot = render.plot_penetration({"topology": np.zeros(50), "kinematic": np.linspace(0, 0.03, 50)},
+                                   tmp_path / "pen.png", tolerance=0.01)
+    assert plot.stat().st_size > 1000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f", "pen.png"]

@@ -1,0 +1,166 @@
+"""Scenario files: parsing, validation with key and line, and short end-to-end audits."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np
+import pytest
+
+from topoik_robot import audit_cli
+from topoik_robot.errors import ScenarioError
+from topoik_robot.scenario import (
+    _line_of,
+    list_scenarios,
+    load_scenario,
+    parse_scenario,
+    table2,
+)
+
+SHIPPED = {"basic", "ladder", "chair_setup1", "chair_setup2"}
+
+GOOD = """\
+name = "t"
+scene = "basic"
+database = "basic"
+frames = 200
+hold = ["lfoot", "rfoot"]
+start = { pose = "standing" }
+
+[solver]
+k = 40
+
+[[drag]]
+joint = "rhand"
+keys = [
+  [0.0, 0.0, 0.0, 0.0],
+  [1.0, 0.1, 0.2, 0.3],
+]
+"""
+
+
+def test_shipped_scenarios_parse_and_are_long_enough():
+    paths = list_scenarios()
+    assert {p.stem for p in paths} == SHIPPED
+    for p in paths:
+        sc = load_scenario(p)
+        assert sc.frames >= 200, p
+        assert sc.drags, p
+        for d in sc.drags:
+            assert d.keys.shape[1] == 4 and d.keys[0, 0] == 0.0 and d.keys[-1, 0] == 1.0
+    ladder = load_scenario([p for p in paths if p.stem == "ladder"][0])
+    assert len(ladder.hold) == 4 and len(ladder.drags) == 1  # one of five end effectors dragged
+
+
+def test_good_scenario_and_paths():
+    sc = parse_scenario(GOOD, "good.toml")
+    assert sc.solver == {"k": 40}
+    assert sc.joints == ["lfoot", "rfoot", "rhand"]
+    path = sc.drags[0].path(np.array([0.0, 0.5, 1.0]), np.array([1.0, 1.0, 1.0]))
+    np.testing.assert_allclose(path[0], [1.0, 1.0, 1.0])
+    np.testing.assert_allclose(path[-1], [1.1, 1.2, 1.3])
+    np.testing.assert_allclose(path[1], [1.05, 1.1, 1.15])  # clamped spline, symmetric
+
+
+def _error(text: str) -> str:
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, "bad.toml")
+    return str(info.value)
+
+
+@pytest.mark.parametrize("old,new,key,line", [
+    ('frames = 200', 'frames = 200\nspeed = 3', "speed", 5),            # unknown key
+    ('scene = "basic"', 'scene = "kitchen"', "scene", 2),               # unknown scene
+    ('database = "basic"', 'database = "nope"', "database", 3),         # unknown database
+    ('joint = "rhand"', 'joint = "rpaw"', "drag.joint", 12),            # unknown joint
+    ('"lfoot", "rfoot"', '"lfoot", "tail"', "hold", 5),                 # unknown held joint
+    ('frames = 200', 'frames = -5', "frames", 4),                       # bad number
+    ('frames = 200', 'frames = 2.5', "frames", 4),                      # not an integer
+    ('k = 40', 'k = nan', "solver.k", 9),                               # not finite
+    ('k = 40', 'kk = 40', "solver.kk", 9),                              # unknown solver key
+    ('[1.0, 0.1, 0.2, 0.3]', '[0.0, 0.1, 0.2, 0.3]', "drag.keys", 13),  # times not increasing
+    ('[1.0, 0.1, 0.2, 0.3]', '[1.0, 0.1, 0.2]', "drag.keys", 13),       # short key
+    ('pose = "standing"', 'record = -1', "start.record", 6),            # bad record
+])
+def test_malformed_scenarios_name_key_and_line(old, new, key, line):
+    assert old in GOOD
+    msg = _error(GOOD.replace(old, new, 1))
+    assert f"bad.toml:{line}:" in msg, msg
+    assert repr(key) in msg, msg
+
+
+def test_invalid_toml_and_missing_key():
+    assert "invalid TOML" in _error(GOOD + "\nfoo = [1,\n")
+    assert "'scene'" in _error(GOOD.replace('scene = "basic"\n', ""))
+
+
+def test_line_of_respects_sections():
+    text = 'a = 1\n[solver]\nk = 2\n[[drag]]\njoint = "x"\n[[drag]]\njoint = "y"\n'
+    assert _line_of(text, "k", "solver") == 3
+    assert _line_of(text, "joint", "drag", 1) == 7
+    assert _line_of(text, "a") == 1
+    assert _line_of(text, "zzz") is None
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="topoik")
+    audit_cli.add_subcommands(parser.add_subparsers(dest="command"))
+    return parser
+
+
+@pytest.mark.parametrize("name", ["basic", "ladder", "chair_setup1", "chair_setup2"])
+def test_short_audit_end_to_end(name, tmp_path, capsys):
+    path = [p for p in list_scenarios() if p.stem == name][0]
+    out = tmp_path / name
+    args = _parser().parse_args(["audit", str(path), "--out", str(out), "--frames", "40",
+                                 "--json"])
+    assert args.func(args) == 0
+    printed = json.loads(capsys.readouterr().out)
+    report = json.loads((out / "report.json").read_text())
+    assert printed["methods"].keys() == report["methods"].keys() == {"topology", "kinematic"}
+    assert report["frames"] == 40 and report["db_size"] > 0
+    for m in ("topology", "kinematic"):
+        s = report["methods"][m]
+        for key in ("frames", "penetrating_frames", "max_depth", "mean_depth", "worst_pairs",
+                    "dragged_error_median", "dragged_error_p90", "frame_time_median_ms",
+                    "frame_time_p90_ms", "db_size", "floor_frames"):
+            assert key in s, key
+        assert s["frames"] == 40
+        motion = np.load(out / f"motion_{m}.npz", allow_pickle=False)
+        assert motion["qpos"].shape == (40, 57) and float(motion["fps"]) > 0
+        assert np.all(np.isfinite(motion["qpos"]))
+    rows = list(csv.DictReader((out / "frames.csv").open()))
+    assert len(rows) == 80 and {r["method"] for r in rows} == {"topology", "kinematic"}
+    assert (out / "penetration.png").stat().st_size > 1000
+    assert list((out / "frames").glob("frame_*.png"))
+    assert not list(out.glob(".*.tmp"))  # atomic writes leave no temp files
+    topo = report["methods"]["topology"]
+    # Acceptance: the topology-aware method never penetrates deeper than 1 cm ...
+    assert topo["penetrating_frames"] == 0, topo["worst_pairs"]
+    # ... and the dragged joint follows its target.
+    assert topo["dragged_error_median"] <= 0.01
+
+
+def test_table2_lists_every_report():
+    rep = {"scenario": "x", "db_size": 5, "frames": 3,
+           "methods": {"topology": {"frame_time_median_ms": 1.0, "penetrating_frames": 0,
+                                    "max_depth": 0.0, "dragged_error_median": 0.001},
+                       "kinematic": {"frame_time_median_ms": 0.5, "penetrating_frames": 2,
+                                     "max_depth": 0.02, "dragged_error_median": 0.0}}}
+    text = table2([rep])
+    assert "x" in text and "20.0" in text
+    md = table2([rep], markdown=True)
+    assert md.count("\n") == 2 and md.startswith("| experiment")
+
+
+def test_cli_rejects_missing_scenario(tmp_path):
+    args = _parser().parse_args(["audit"])
+    assert args.func(args) == 2
+    args = _parser().parse_args(["audit", str(tmp_path / "none.toml")])
+    with pytest.raises(ScenarioError):
+        args.func(args)

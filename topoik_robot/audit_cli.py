@@ -1,0 +1,183 @@
+"""``topoik audit`` and ``topoik demo``: scripted drags, independent contact audits, reports.
+
+Wired into :mod:`topoik_robot.cli` through :func:`add_subcommands`. Exit codes: 0 done,
+1 bad input (a :class:`~topoik_robot.errors.TopoIKError`, printed by the main command),
+2 usage, 3 ``--fail-on-penetration`` and the topology method penetrated.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering on headless machines
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+DEMO_FRAMES = 60
+DEFAULT_DEMO_DIR = "topoik-demo"
+
+
+def _methods(choice: str) -> tuple[str, ...]:
+    return ("topology", "kinematic") if choice == "both" else (choice,)
+
+
+def _progress(enabled: bool):
+    if not enabled:
+        return None
+    state = {"last": 0.0}
+
+    def report(method: str, done: int, total: int) -> None:
+        now = time.monotonic()
+        if done == total or now - state["last"] > 0.5:
+            state["last"] = now
+            end = "\n" if done == total else ""
+            print(f"\r  {method:9s} frame {done:4d}/{total}", end=end, file=sys.stderr, flush=True)
+
+    return report
+
+
+def _write_table(out: Path, reports: list[dict[str, Any]]) -> None:
+    from .scenario import atomic_write_text, table2
+
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "table2.md", "# Table 2, reproduced (plus penetration columns)\n\n"
+                      + table2(reports, markdown=True) + "\n")
+    atomic_write_text(out / "summary.json", json.dumps({"scenarios": reports}, indent=2) + "\n")
+
+
+def _run_many(paths: list[Path], out: Path | None, args: argparse.Namespace,
+              frames: int | None, nested: bool = True) -> list[dict[str, Any]]:
+    """Run scenarios; results go into ``out/<scenario>/`` (``nested``) or ``out`` itself for
+    a single scenario."""
+    from .scenario import run_and_write, summary_table
+
+    reports = []
+    for path in paths:
+        if not args.json:
+            print(f"== {path.stem}", file=sys.stderr)
+        target = None if out is None else (out if len(paths) == 1 and not nested else out / path.stem)
+        rep = run_and_write(path, target,
+                            methods=_methods(args.method), tolerance=args.tolerance,
+                            frames=frames, pictures=not args.no_pictures,
+                            progress=_progress(not args.json and not args.quiet))
+        reports.append(rep)
+        if not args.json and not args.quiet:
+            print(summary_table(rep))
+            print()
+    return reports
+
+
+def _exit_code(args: argparse.Namespace, reports: list[dict[str, Any]]) -> int:
+    if getattr(args, "fail_on_penetration", False):
+        for r in reports:
+            if r["methods"].get("topology", {}).get("penetrating_frames", 0) > 0:
+                return 3
+    return 0
+
+
+def _audit(args: argparse.Namespace) -> int:
+    from .errors import ScenarioError
+    from .scenario import list_scenarios, resolve_scenario_path, scenarios_dir, table2
+
+    if args.all == bool(args.scenario):
+        print("topoik audit: give one SCENARIO file or --all", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else None
+    if args.all:
+        folder = Path(args.dir) if args.dir else scenarios_dir()
+        paths = list_scenarios(folder)
+        if not paths:
+            raise ScenarioError(f"no scenario files (*.toml) in {folder}")
+    else:
+        paths = [resolve_scenario_path(args.scenario)]
+    reports = _run_many(paths, out, args, args.frames, nested=args.all)
+    if out is not None and args.all:
+        _write_table(out, reports)
+    if args.json:
+        print(json.dumps(reports[0] if not args.all else {"scenarios": reports}, indent=2))
+    else:
+        if args.all:
+            print("Table 2 (paper 7), reproduced; times are median ms per frame, depths mm:")
+            print(table2(reports))
+        if out is not None:
+            print(f"results written to {out}")
+    return _exit_code(args, reports)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from .scenario import list_scenarios, table2
+
+    out = Path(args.out)
+    start = time.perf_counter()
+    if not args.json:
+        print(f"topoik demo: {args.frames}-frame versions of the four audits of the paper's "
+              f"section 7, on the embedded default databases; writing to {out}/",
+              file=sys.stderr)
+    args.method, args.tolerance = "both", args.tolerance
+    reports = _run_many(list_scenarios(), out, args, args.frames)
+    _write_table(out, reports)
+    elapsed = time.perf_counter() - start
+    if args.json:
+        print(json.dumps({"scenarios": reports, "elapsed_s": elapsed}, indent=2))
+        return 0
+    print("Table 2 (paper 7), reproduced; times are median ms per frame, depths mm:")
+    print(table2(reports))
+    print()
+    print(f"done in {elapsed:.0f} s. Open {out}/<scenario>/frames/*.png (purple: topology-aware, "
+          f"yellow: CH05, red: colliding parts, green: targets), {out}/<scenario>/penetration.png "
+          f"and {out}/table2.md.")
+    return 0
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tolerance", type=float, default=None, metavar="M",
+                   help="penetrations deeper than this count, metres (default: the scenario's, "
+                        "normally 0.01)")
+    p.add_argument("--no-pictures", action="store_true",
+                   help="skip penetration.png and the rendered key frames")
+    p.add_argument("--json", action="store_true", help="print the report as JSON instead")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress or per-scenario tables")
+
+
+def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``audit`` and ``demo`` to the ``topoik`` command."""
+    audit = subparsers.add_parser(
+        "audit", help="run a scenario with both methods and audit every frame in MuJoCo",
+        description="Drive the topology-aware solver and the CH05 baseline along a scenario's "
+                    "targets (sim/scenarios/*.toml) and audit every frame with MuJoCo contact "
+                    "checks (self, object; floor reported separately). With --out writes "
+                    "report.json, frames.csv, motion_<method>.npz, penetration.png and "
+                    "frames/*.png into DIR.")
+    audit.add_argument("scenario", nargs="?", help="scenario TOML file, or a packaged "
+                       "scenario's name (basic, ladder, chair_setup1, chair_setup2)")
+    audit.add_argument("--all", action="store_true",
+                       help="run every packaged scenario and print the paper's Table 2")
+    audit.add_argument("--dir", help=argparse.SUPPRESS)  # --all over another folder
+    audit.add_argument("--out", metavar="DIR", help="write the results into DIR "
+                       "(with --all: one sub-folder per scenario, plus table2.md)")
+    audit.add_argument("--method", choices=("topology", "kinematic", "both"), default="both",
+                       help="which solver(s) to run (default both)")
+    audit.add_argument("--frames", type=int, default=None, metavar="N",
+                       help="resample the keyframed paths to N frames (default: the file's)")
+    audit.add_argument("--fail-on-penetration", action="store_true",
+                       help="exit with status 3 if the topology method penetrates anywhere")
+    _common(audit)
+    audit.set_defaults(func=_audit)
+
+    demo = subparsers.add_parser(
+        "demo", help="short versions of the four audits on the default databases",
+        description="The newcomer's tour: runs short versions of the paper's four experiments "
+                    "(basic, ladder, chair setups 1 and 2) with both methods on the embedded "
+                    "default databases, and writes reports, penetration plots and rendered "
+                    "key frames into a folder (default ./topoik-demo).")
+    demo.add_argument("--out", default=DEFAULT_DEMO_DIR, metavar="DIR",
+                      help=f"output folder (default ./{DEFAULT_DEMO_DIR})")
+    demo.add_argument("--frames", type=int, default=DEMO_FRAMES, metavar="N",
+                      help=f"frames per scenario (default {DEMO_FRAMES})")
+    _common(demo)
+    demo.set_defaults(func=_demo)
