@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from ._resources import data_path
+from ._validate import as_poses
 from .errors import ModelError, PoseError, UnknownNameError
 
 SCENES = ("basic", "chair", "ladder")
@@ -72,7 +73,8 @@ class AuditReport:
             "tolerance": self.tolerance,
             "ok": self.ok,
             "max_depth": self.max_depth,
-            "penetrations": [p.__dict__ | {"position": list(p.position)} for p in self.penetrations],
+            "penetrations": [p.__dict__ | {"position": list(p.position)}
+                             for p in self.penetrations],
         }
 
 
@@ -160,15 +162,7 @@ class ContactAudit:
         return [n for n, c in zip(self._body_names, self.character_body, strict=True) if c]
 
     def _check_pose(self, pose: object) -> np.ndarray:
-        try:
-            q = np.asarray(pose, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise PoseError(f"pose is not numeric: {exc}") from None
-        if q.shape != (self.nq,):
-            raise PoseError(f"pose must have shape ({self.nq},) for scene {self.scene}, got {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise PoseError("pose has non-finite values")
-        return q
+        return as_poses(pose, self.nq, what=f"pose for scene {self.scene}")
 
     def contacts(self, pose: np.ndarray) -> mujoco.MjData:
         """Run kinematics and collision detection for a pose; returns the scene's MjData."""

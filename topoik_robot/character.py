@@ -19,7 +19,8 @@ import mujoco
 import numpy as np
 
 from ._resources import data_path
-from .errors import ModelError, PoseError, UnknownNameError
+from ._validate import as_poses
+from .errors import ModelError, UnknownNameError
 
 END_EFFECTORS = ("head", "lhand", "rhand", "lfoot", "rfoot")
 
@@ -119,28 +120,11 @@ class Character:
 
     def check_pose(self, pose: object) -> np.ndarray:
         """Validate a pose: float array of length ``nq``, finite. Returns it as float64."""
-        try:
-            q = np.asarray(pose, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise PoseError(f"pose is not numeric: {exc}") from None
-        if q.shape != (self.nq,):
-            raise PoseError(f"pose must have shape ({self.nq},), got {q.shape}")
-        if not np.all(np.isfinite(q)):
-            bad = int(np.flatnonzero(~np.isfinite(q))[0])
-            raise PoseError(f"pose has a non-finite value at qpos[{bad}]")
-        return q
+        return as_poses(pose, self.nq)
 
     def check_poses(self, poses: object) -> np.ndarray:
         """Validate a batch of poses (B, nq)."""
-        try:
-            q = np.asarray(poses, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise PoseError(f"poses are not numeric: {exc}") from None
-        if q.ndim != 2 or q.shape[1] != self.nq:
-            raise PoseError(f"poses must have shape (B, {self.nq}), got {q.shape}")
-        if not np.all(np.isfinite(q)):
-            raise PoseError("poses contain non-finite values")
-        return q
+        return as_poses(poses, self.nq, batch=True, what="poses")
 
     def clip_to_ranges(self, pose: np.ndarray) -> np.ndarray:
         """Clamp hinge angles into their ranges (works on (nq,) or (B, nq))."""
@@ -285,7 +269,8 @@ class Character:
 
 def _geom_lowest(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
     """Lowest z of a primitive geom in world coordinates."""
-    pos, mat, size, kind = d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3), m.geom_size[g], m.geom_type[g]
+    pos, mat = d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3)
+    size, kind = m.geom_size[g], m.geom_type[g]
     if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
         return pos[2] - size[0]
     if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:

@@ -45,6 +45,10 @@ FORMAT_VERSION = 1
 DEFAULT_THRESHOLD = 0.08
 #: Default frame step when importing mocap (CMU is 120 fps; 4 -> 30 fps).
 DEFAULT_SUBSAMPLE = 4
+#: Thresholds (m^2) for the embedded libraries, chosen so the filtered databases have about
+#: the sizes of the paper's Table 2 experiments (basic 1400, chair 331, ladder 170). The
+#: generated libraries sample their primitives densely, so they reduce more than mocap.
+LIBRARY_THRESHOLD = {"basic": 0.017, "chair": 0.037, "ladder": 0.16}
 _MAGIC = "topoik-motion-database"
 SCENE_KINDS = ("basic", "chair", "ladder")
 
@@ -334,7 +338,7 @@ class MotionDatabase:
         from .motions import library
 
         char = character or Character()
-        threshold = DEFAULT_THRESHOLD if filter_threshold is DEFAULT else filter_threshold
+        threshold = LIBRARY_THRESHOLD[kind] if filter_threshold is DEFAULT else filter_threshold
         path = _default_cache_path(kind, char, threshold) if cache else None
         if path is not None and path in _MEMO:
             return _MEMO[path]

@@ -52,7 +52,8 @@ class NearestSearch:
         return part[order]
 
 
-def nearest_in_subset(features: np.ndarray, subset: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
+def nearest_in_subset(features: np.ndarray, subset: np.ndarray, x: np.ndarray,
+                      k: int) -> np.ndarray:
     """The k records of ``subset`` nearest to ``x`` in ``features``, by (distance, index)."""
     diff = features[subset] - x
     dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
