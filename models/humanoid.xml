@@ -5,8 +5,8 @@
   Hinges <bone>_rx|ry|rz have the ASF axis frames as axes and are declared z, y, x so
   the body rotation is Rz Ry Rx (AMC fixed-axis XYZ). Ranges in degrees.
   Collision: capsules with radius 70-100 % of the real segment radius (circumference /
-  2 pi, ANSUR II male means, Gordon et al. 2014); ellipsoids for the torso, boxes for
-  pelvis, hands and feet (sizes from ANSUR, see the script); a sphere for the head.
+  2 pi, ANSUR II male means, Gordon et al. 2014); ellipsoids for the torso and pelvis,
+  boxes for hands and feet (sizes from ANSUR, see the script); a sphere for the head.
   Only anatomically adjacent parts are exempt from contact (parent-child pairs by
   MuJoCo's filterparent, the rest in <contact><exclude>).
 -->
@@ -22,14 +22,14 @@
   <worldbody>
     <body name="root" pos="0 0 0.9873">
       <freejoint name="root"/>
-      <geom name="root_pelvis" type="box" pos="0.01 0 -0.045" size="0.1 0.12 0.075"/>
+      <geom name="root_pelvis" type="ellipsoid" pos="0.01 0 -0.045" size="0.1 0.135 0.075"/>
       <body name="lhipjoint" pos="0 0 0">
         <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
         <body name="lfemur" pos="0.0439 0.0899 -0.1019">
           <joint name="lfemur_rz" axis="1 0 0" range="-70 80"/>
           <joint name="lfemur_ry" axis="0 -0.342 0.9397" range="-80 80"/>
           <joint name="lfemur_rx" axis="0 0.9397 0.342" range="-170 35"/>
-          <geom name="lfemur_thigh" class="body" type="capsule" size="0.0705" fromto="0 0 0 0 0.0781 -0.2146"/> <!-- r 70 mm = 71% of real 100 mm -->
+          <geom name="lfemur_thigh" class="body" type="capsule" size="0.0705" fromto="0 0.0071 -0.0195 0 0.0781 -0.2146"/> <!-- r 70 mm = 71% of real 100 mm -->
           <geom name="lfemur_lower_thigh" class="body" type="capsule" size="0.0455" fromto="0 0.0781 -0.2146 0 0.1306 -0.3589"/> <!-- r 46 mm = 71% of real 64 mm -->
           <body name="ltibia" pos="0 0.142 -0.3901">
             <joint name="ltibia_rx" axis="0 0.9397 0.342" range="-10 170"/>
@@ -54,7 +54,7 @@
           <joint name="rfemur_rz" axis="1 0 0" range="-80 70"/>
           <joint name="rfemur_ry" axis="0 0.342 0.9397" range="-80 80"/>
           <joint name="rfemur_rx" axis="0 0.9397 -0.342" range="-170 30"/>
-          <geom name="rfemur_thigh" class="body" type="capsule" size="0.0705" fromto="0 0 0 0 -0.0787 -0.2162"/> <!-- r 70 mm = 71% of real 100 mm -->
+          <geom name="rfemur_thigh" class="body" type="capsule" size="0.0705" fromto="0 -0.0072 -0.0197 0 -0.0787 -0.2162"/> <!-- r 70 mm = 71% of real 100 mm -->
           <geom name="rfemur_lower_thigh" class="body" type="capsule" size="0.0455" fromto="0 -0.0787 -0.2162 0 -0.1316 -0.3617"/> <!-- r 46 mm = 71% of real 64 mm -->
           <body name="rtibia" pos="0 -0.1431 -0.3931">
             <joint name="rtibia_rx" axis="0 0.9397 -0.342" range="-10 170"/>
@@ -82,7 +82,7 @@
           <joint name="upperback_rz" axis="1 0 0" range="-40 40"/>
           <joint name="upperback_ry" axis="0 0 1" range="-40 40"/>
           <joint name="upperback_rx" axis="0 1 0" range="-30 55"/>
-          <geom name="upperback_lower_chest" type="ellipsoid" pos="0.0041 0.0005 0.0597" size="0.115 0.143 0.084"/>
+          <geom name="upperback_lower_chest" type="ellipsoid" pos="0.0041 0.0005 0.0597" size="0.11 0.136 0.084"/>
           <body name="thorax" pos="-0.0019 0.0011 0.1194">
             <joint name="thorax_rz" axis="1 0 0" range="-40 40"/>
             <joint name="thorax_ry" axis="0 0 1" range="-40 40"/>
@@ -125,7 +125,7 @@
                     <body name="lhand" pos="0 0.0963 0">
                       <joint name="lhand_rz" axis="0 0 1" range="-55 80"/>
                       <joint name="lhand_rx" axis="-1 0 0" range="-100 100"/>
-                      <geom name="lhand_palm" type="box" pos="0 0.07 0" size="0.04 0.065 0.011"/> <!-- hand length 193, breadth 89 mm -->
+                      <geom name="lhand_palm" type="box" pos="0 0.055 0" size="0.04 0.05 0.011"/> <!-- palm + proximal fingers 100 mm; hand breadth 89 mm -->
                       <site name="lhand" pos="0 0.09 0"/>
                     </body>
                   </body>
@@ -150,7 +150,7 @@
                     <body name="rhand" pos="0 -0.0962 0">
                       <joint name="rhand_rz" axis="0 0 1" range="-65 125"/>
                       <joint name="rhand_rx" axis="1 0 0" range="-100 100"/>
-                      <geom name="rhand_palm" type="box" pos="0 -0.07 0" size="0.04 0.065 0.011"/> <!-- hand length 193, breadth 89 mm -->
+                      <geom name="rhand_palm" type="box" pos="0 -0.055 0" size="0.04 0.05 0.011"/> <!-- palm + proximal fingers 100 mm; hand breadth 89 mm -->
                       <site name="rhand" pos="0 -0.09 0"/>
                     </body>
                   </body>

@@ -76,27 +76,40 @@ CAPSULE = {  # segment -> (radius m, real-radius key); near the 70 % floor where
     "distal_forearm": (0.022, "wrist"), "neck": (0.046, "neck"),
 }
 # Where capsules lie along their bone: (start, end) as fractions of the bone vector.
+# The thigh capsule starts 2 cm below the hip joint centre (5 % of the 0.42 m femur), so
+# its 70 mm end cap reaches 5 cm above the joint: ANSUR's thigh circumference is taken at
+# the gluteal furrow, below the joint; the hip above it is the pelvis geom's (a cap
+# starting at the joint centre stuck 7 cm up into the iliac region, where resting hands
+# met it).
 CAPSULE_SPAN = {
-    "thigh": (0.0, 0.55), "knee": (0.55, 0.92), "shank": (0.08, 0.86), "neck": (0.0, 1.0),
+    "thigh": (0.05, 0.55), "knee": (0.55, 0.92), "shank": (0.08, 0.86), "neck": (0.0, 1.0),
     "upper_arm": (0.1, 0.9), "forearm": (0.05, 1.0), "distal_forearm": (0.0, 0.8),
 }
 # Torso: ellipsoids (semi-axes below: depth x, breadth y, height z) overlapping along the
 # spine; an ellipse has no corners for a forearm crossing the chest to catch on. Breadths
 # about 85 % of ANSUR chest breadth 332 / waist breadth 322 mm at their widest, depths
-# about 90 % of chest depth 256 / waist depth 248 mm. Pelvis box: hip breadth 360 mm is
-# at the greater trochanters, which the thigh capsules cover, so the box spans 240 mm.
-# Hand: breadth 89, thickness ~30, length 193 mm open; the palm box spans 130 mm (a
-# relaxed or closed hand curls its fingers). Foot length 270, breadth 102 mm (box 72 mm,
-# toes 66 mm). Head circumference 574 mm (r 91 mm).
+# about 90 % of chest depth 256 / waist depth 248 mm; the lower chest (rib cage below the
+# nipples, narrower and shallower than the chest at the nipples where ANSUR measures) is
+# 272 x 220 mm, 82 % / 86 % of chest breadth / depth. Pelvis: an ellipsoid 270 wide,
+# 200 deep, 150 high (inside the former 240 x 200 x 150 box's depth and height): hip
+# breadth 360 mm is at the greater trochanters, which the thigh capsules cover; the
+# bi-iliac breadth with its soft tissue is about 280-300 mm. The body's cross-section at
+# the hips is rounded at the front (anterior iliac spines, groin), not a box corner: a
+# box put a hand resting at the front of the hip 2-4 cm inside the pelvis.
+# Hand: breadth 89, thickness ~30, length 193 mm open, palm (wrist crease to knuckles)
+# ~110 mm; the palm box spans 100 mm from the wrist (palm and the proximal finger
+# phalanges: a relaxed or closed hand curls its fingers), 80 mm broad (90 %), 22 mm
+# thick (73 %). Foot length 270, breadth 102 mm (box 72 mm, toes 66 mm). Head
+# circumference 574 mm (r 91 mm).
 BOX = {  # name -> (fraction along bone, offset (3,), half sizes / semi-axes (3,))
-    "pelvis": (0.0, (0.01, 0.0, -0.045), (0.1, 0.12, 0.075)),
+    "pelvis": (0.0, (0.01, 0.0, -0.045), (0.1, 0.135, 0.075)),  # ellipsoid semi-axes
     "abdomen": (0.55, (0.0, 0.0, 0.0), (0.106, 0.1375, 0.091)),
-    "lower_chest": (0.5, (0.005, 0.0, 0.0), (0.115, 0.143, 0.084)),
+    "lower_chest": (0.5, (0.005, 0.0, 0.0), (0.11, 0.136, 0.084)),
     "upper_chest": (0.45, (0.0, 0.0, 0.0), (0.109, 0.141, 0.098)),
     "toes": (0.45, (0.0, 0.0, 0.012), (0.035, 0.033, 0.011)),
 }
 TORSO_SHAPE = "ellipsoid"  # "box" or "ellipsoid" (semi-axes = the BOX half sizes)
-PALM = (0.07, (0.04, 0.065, 0.011))  # centre along the hand direction (m), half sizes
+PALM = (0.055, (0.04, 0.05, 0.011))  # centre along the hand direction (m), half sizes
 FOOT = (0.036, 0.024)  # half breadth, half height of the foot box (heel to ball)
 HEAD_RADIUS = 0.085
 
@@ -215,7 +228,7 @@ def build(asf_dir: Path) -> str:
             d = v / np.linalg.norm(v)
             # palm down at rest: breadth along x (forward), thickness along z
             add(f'<geom name="{body}_palm" type="box" pos="{fmt(PALM[0] * d)}" '
-                f'size="{fmt(PALM[1])}"/> <!-- hand length 193, breadth 89 mm -->')
+                f'size="{fmt(PALM[1])}"/> <!-- palm + proximal fingers 100 mm; hand breadth 89 mm -->')
 
     def emit(body: str, depth: int) -> None:
         ind = "  " * depth
@@ -276,8 +289,8 @@ def build(asf_dir: Path) -> str:
         "  Hinges <bone>_rx|ry|rz have the ASF axis frames as axes and are declared z, y, x so",
         "  the body rotation is Rz Ry Rx (AMC fixed-axis XYZ). Ranges in degrees.",
         "  Collision: capsules with radius 70-100 % of the real segment radius (circumference /",
-        "  2 pi, ANSUR II male means, Gordon et al. 2014); ellipsoids for the torso, boxes for",
-        "  pelvis, hands and feet (sizes from ANSUR, see the script); a sphere for the head.",
+        "  2 pi, ANSUR II male means, Gordon et al. 2014); ellipsoids for the torso and pelvis,",
+        "  boxes for hands and feet (sizes from ANSUR, see the script); a sphere for the head.",
         "  Only anatomically adjacent parts are exempt from contact (parent-child pairs by",
         "  MuJoCo's filterparent, the rest in <contact><exclude>).",
         "-->",
@@ -294,7 +307,7 @@ def build(asf_dir: Path) -> str:
         "  <worldbody>",
         f'    <body name="root" pos="0 0 {root_z:.4f}">',
         '      <freejoint name="root"/>',
-        f'      <geom name="root_pelvis" type="box" pos="{fmt(BOX["pelvis"][1])}" '
+        f'      <geom name="root_pelvis" type="ellipsoid" pos="{fmt(BOX["pelvis"][1])}" '
         f'size="{fmt(BOX["pelvis"][2])}"/>',
     ]
     for c in children["root"]:
