@@ -29,32 +29,37 @@ along its diagonal ``a-c`` into the triangles ``(a, b, c)`` and ``(a, c, d)``::
 
 The last line is exact because both half angles lie in [0, pi] and add up to less than
 pi (a planar convex polygon off the origin subtends less than a hemisphere), so
-``D1 + D2 >= 0`` (the ``| |`` only removes rounding noise). The formula needs a single
-``atan2`` per segment pair and never divides. It agrees with the literal Klenin-Langowski
-expression (kept as :func:`_segment_pair_gli_kl` for cross-checks) to rounding.
+``D1 + D2 >= 0`` (the ``| |`` only removes rounding noise). One ``atan2`` per segment
+pair, no normalisation, no ``asin`` near +-1. It agrees with the literal
+Klenin-Langowski expression (kept as :func:`_segment_pair_gli_kl` for cross-checks) to
+~1e-13, and is better behaved than it on degenerate pairs (see below).
 
-To keep the per-segment-pair work scalar (cheap in numpy), the hot path never forms the
-per-pair 3-vectors: the norms ``|a|..|d|`` come from a table of the distinct vertex
-differences of each curve pair (every one is shared by up to 4 segment pairs), the dot
-products follow by polarization (``a.b = (|a|^2 + |b|^2 - |e2|^2) / 2``, ...), and ``T``
-is the reciprocal product of the segments' Pluecker coordinates, all ``e_i.e_j``,
-``e_i.m_j`` in one small matrix product. The derivative is the exact chain rule through
-those same steps (no differences).
+The per-segment-pair work is kept scalar (numpy call overhead dominates at this size):
+the norms ``|a|..|d|`` come from the distinct vertex differences ("cells") of each curve
+pair, each shared by up to 4 segment pairs; the dot products follow by polarization from
+squared norms only (``b - a = e2``, ``d - a = c - b = -e1``, ``c - d = e2`` and
+``a.c = (|b|^2 + |d|^2 - |e1|^2 - |e2|^2) / 2``); ``T`` is the reciprocal product of the
+segments' Pluecker coordinates (one small ``e_i . m_j`` matrix product per pose). All
+linear steps are fixed small matrices. The derivative is the exact reverse-mode chain rule
+through the same steps (no differences): per-pair scalars are accumulated onto cells and
+(curve pair, segment) slots, then scattered onto the points. Arrays are batch-last, so a
+batch of poses costs the same number of numpy calls as one pose.
 
 Sign convention (that of eq. 1 as written above): segment ``(0,0,0)->(1,0,0)`` against
 ``(0.3,-0.5,0.4)->(0.6,0.7,0.2)`` gives ``-0.268674``. Two closed curves with linking
 number +1 in the right-handed sense give +1, e.g. curve 1 the unit square in the xy plane
 run counter-clockwise seen from +z, and curve 2 a loop that rises (+z) through the square's
-interior and comes back down outside it; mirroring one of them (or reversing one) gives -1.
-The GLI is symmetric: GLI(a, b) == GLI(b, a).
+interior and comes back down outside it. The mirror image of such a link, or reversing
+one of the curves, gives -1. The GLI is symmetric: GLI(a, b) == GLI(b, a).
 
-Degenerate pairs contribute exactly 0: coplanar segments (``|T|`` at rounding level),
-segments touching at a vertex (an exactly zero vertex difference) and zero-length
-segments. The derivative is the true one wherever the value is differentiable, including
-coplanar pairs that neither cross nor touch (value 0, gradient not); it is 0 for
-coplanar pairs that cross or touch, where the GLI jumps. It is never NaN. Segment pairs
-of a :class:`GLIPlan` that share a point index (touching by construction) are dropped
-when the plan is built: they are identically 0.
+Degenerate pairs contribute exactly 0: coplanar (and colinear) segments, i.e. ``|T|``
+below a bound of its rounding error (``64 eps max|difference|^3``), segments that touch
+(an exactly zero vertex difference) and zero-length segments. The derivative is the
+true one wherever the value is differentiable, including coplanar pairs that neither
+cross nor touch (value 0, gradient not); it is 0 for coplanar pairs that cross or touch,
+where the GLI jumps. It is never NaN. Segment pairs of a :class:`GLIPlan` that share a
+point index (touching by construction) are dropped when the plan is built: they are
+identically 0.
 """
 
 from __future__ import annotations
@@ -70,7 +75,7 @@ from .errors import PoseError
 __all__ = ["GLIPlan", "gli", "gli_vector", "segment_pair_gli"]
 
 _SCALE = 1.0 / (2.0 * math.pi)  # GLI = _SCALE * sign(T) * atan2(...)
-#: |T| <= _TOL_T * max|coordinate| * (|e1|^2 + |e2|^2) counts as coplanar (rounding noise)
+#: |T| <= _TOL_T * max(|difference|)^3 counts as coplanar: T is then rounding noise
 _TOL_T = 64.0 * np.finfo(np.float64).eps
 #: a coplanar pair is differentiable only if D1, D2 exceed this times their |.||.||.|
 _TOL_D = 1e-12
@@ -79,8 +84,8 @@ _EXT = np.array([0, 1, 2, 0, 1])  # x, y, z, x, y: cross products from two shift
 
 
 def _cross5(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Cross product over axis 1 of arrays whose axis 1 holds (x, y, z, x, y)."""
-    return u[:, 1:4] * v[:, 2:5] - u[:, 2:5] * v[:, 1:4]
+    """Cross product over axis 0 of arrays whose axis 0 holds (x, y, z, x, y)."""
+    return u[1:4] * v[2:5] - u[2:5] * v[1:4]
 
 
 # --------------------------------------------------------------------------------------
@@ -234,32 +239,40 @@ class GLIPlan:
         owner_a = np.array(owner, dtype=np.intp)
         comps = np.arange(3)[:, None]
 
-        # cells U = r_q - r_p: flat indices (3 p + component) into the points
+        # difference vectors: the cells U = r_q - r_p, then the segments e = r_end - r_start,
+        # as flat indices (3 point + component) into the points
         key = np.array(list(cells), dtype=np.intp).reshape(n_cell, 3)
         cell_k, cell_p, cell_q = key.T
-        self._ci_q = 3 * cell_q[None] + comps  # (3, n_cell)
-        self._ci_p = 3 * cell_p[None] + comps
-        # segments, components (x, y, z, x, y) for cross products
         seg = np.array(seg_all, dtype=np.intp).reshape(n_seg, 2)
-        self._si5 = 3 * seg[None, :, 0] + _EXT[:, None]  # (5, n_seg) starts
-        self._ti5 = 3 * seg[None, :, 1] + _EXT[:, None]  # ends
+        self._ci_q = 3 * np.concatenate([cell_q, seg[:, 1]])[None] + comps  # (3, n_vec)
+        self._ci_p = 3 * np.concatenate([cell_p, seg[:, 0]])[None] + comps
+        # segment starts and ends with components (x, y, z, x, y) for cross products
+        self._si5 = 3 * seg[None, :, 0] + _EXT[:, None]  # (5, n_seg)
+        self._ti5 = 3 * seg[None, :, 1] + _EXT[:, None]
 
-        # per-pose scalar table [s (n_cell) | n (n_cell) | L (n_seg) | z (n_seg^2)]
-        o_n, o_l, o_z = n_cell, 2 * n_cell, 2 * n_cell + n_seg
+        # per-pose scalar table [s = |U|^2, |e|^2 (n_vec) | n = |U|, |e| (n_vec) |
+        #                        z = e_i . m_j (n_seg^2) | 1 / n (n_vec, jacobian only)]
+        n_vec = n_cell + n_seg
+        o_l, o_n, o_z, o_i = n_cell, n_vec, 2 * n_vec, 2 * n_vec + n_seg * n_seg
+        n6c = np.stack([c_c, c_d, c_b, c_c, c_a, c_a])  # N6 = (n3 | n2 | n1)
         self._rows = np.stack([
             c_a, c_b, c_c, c_d, o_l + gi, o_l + gj,  # X8 (see _M_LIN)
             o_z + gi * n_seg + gj, o_z + gj * n_seg + gi,
-            *(o_n + np.stack([c_c, c_d, c_b, c_c, c_a, c_a])),  # N6 (n3 | n2 | n1)
-            *(o_n + np.stack([c_a, c_a, c_a, c_a, c_b, c_c])),  # PA } PA * PB =
-            *(o_n + np.stack([c_b, c_c, c_c, c_d, c_c, c_d])),  # PB } (n1n2|n1n3|n2n3)
-        ]).reshape(26, n_sp)
+            *(o_n + n6c),  # N6  8:14
+            *(o_n + np.stack([c_a, c_a, c_a, c_a, c_b, c_c])),  # PA 14:20 } PA * PB =
+            *(o_n + np.stack([c_b, c_c, c_c, c_d, c_c, c_d])),  # PB 20:26 } (n1n2|n1n3|n2n3)
+            *(o_i + n6c),  # 1 / N6  26:32
+        ]).reshape(32, n_sp)
+        self._rows_value = self._rows[:26]
         sm = np.zeros((self.n_pairs, n_sp))
         sm[owner_a, np.arange(n_sp)] = _SCALE
         self._sum = sm  # (n_pairs, S): curve-pair sums, scale included
 
         # jacobian: bins [cells | slots] of twice d/d(s_a, s_b, s_c, s_d, L1, L2)
         self._fbins = np.stack([c_a, c_b, c_c, c_d, n_cell + sl_a, n_cell + sl_b])
-        # partner sums (d GLI / d T) * [e5 | m] of the other segment into each slot
+        # partner sums (d GLI / d T) * [e5 | m] of the other segment into each slot; for
+        # batches by bincount, for one pose as the product [e5 | m] @ W with
+        # W (n_seg, 3 n_slot) = [dT at (partner, slot) | -dT there | dL at (own, slot)]
         part_seg = np.concatenate([gj, gi])  # (2S,)
         self._part_seg = part_seg
         self._pbins = (np.arange(8)[:, None] * n_slot
@@ -267,6 +280,10 @@ class GLIPlan:
         slot_key = np.array(list(slots), dtype=np.intp).reshape(n_slot, 2)
         slot_k, slot_seg = slot_key.T
         self._slot_seg = slot_seg
+        wcol = np.concatenate([sl_a, sl_b])
+        self._widx = np.concatenate([
+            part_seg * (3 * n_slot) + wcol, part_seg * (3 * n_slot) + n_slot + wcol,
+            slot_seg * (3 * n_slot) + 2 * n_slot + np.arange(n_slot)])
         self._slot_ts5 = np.concatenate([self._ti5[:, slot_seg], self._si5[:, slot_seg]],
                                         axis=1)  # (5, 2 n_slot): ends | starts
         # final scatter: [cells -> q | slots -> end | -cells -> p | -slots -> start |
@@ -315,37 +332,45 @@ class GLIPlan:
         q = (pts - pts[:, self._ref, None]).reshape(nb, -1).T  # (3P, B); translation inv.
         if nb > 1:
             q = np.ascontiguousarray(q)
-        u = q.take(self._ci_q, axis=0) - q.take(self._ci_p, axis=0)  # (3, n_cell, B)
+        u = q.take(self._ci_q, axis=0) - q.take(self._ci_p, axis=0)  # (3, n_vec, B)
         s = np.einsum("cnb,cnb->nb", u, u)
         n = np.sqrt(s)
-        st5 = q.take(self._si5, axis=0)  # (5, n_seg, B) segment starts
-        e5 = q.take(self._ti5, axis=0) - st5
-        e = e5[:3]
-        mo = _cross5(st5[None], e5[None])[0]  # Pluecker moments r_start x r_end
-        el = np.einsum("cnb,cnb->nb", e, e)
+        nc = self._n_cell
+        e = u[:, nc:]  # segments (3, n_seg, B)
+        st5 = q.take(self._si5, axis=0)  # (5, n_seg, B)
+        en5 = q.take(self._ti5, axis=0)
+        mo = _cross5(st5, en5)  # Pluecker moments r_start x r_end
         if nb == 1:
             z = (e[:, :, 0].T @ mo[:, :, 0]).reshape(-1, 1)  # e_i . m_j
         else:
             z = np.einsum("cib,cjb->ijb", e, mo).reshape(-1, nb)
-        tab = np.concatenate([s, n, el, z], axis=0)  # (n_tab, B)
-        r = tab.take(self._rows, axis=0)  # (26, S, B)
+        if grad:
+            tab = np.concatenate([s, n, z, 1.0 / np.maximum(n, _TINY)], axis=0)
+            r = tab.take(self._rows, axis=0)  # (32, S, B)
+        else:
+            r = np.concatenate([s, n, z], axis=0).take(self._rows_value, axis=0)  # (26, S, B)
 
         lin = (_M_LIN @ r[0:8].reshape(8, -1)).reshape((7,) + r.shape[1:])
         dots, t = lin[0:6], lin[6]  # (a.b, a.c | a.c, a.d | b.c, c.d), T
         n6 = r[8:14]
-        pairs = r[14:20] * r[20:26]
+        pd = r[14:20] * r[20:26] + dots  # (n1n2 + a.b, ... ) = d D / d (n3 | n2 | n1)
         dn = dots * n6
-        d = pairs[0:2] * n6[0:2] + dn[0:2] + dn[2:4] + dn[4:6]  # D1, D2  (2, S, B)
+        d = pd[0:2] * n6[0:2] + dn[2:4] + dn[4:6]  # D1, D2  (2, S, B)
         d1, d2 = d[0], d[1]
         t2 = t * t
         f = np.arctan2(t * np.abs(d1 + d2), d1 * d2 - t2)  # = sign(T) atan2(|T| |.|, .)
-        # degenerate pairs: coplanar within rounding, or touching (a zero difference)
-        nmax = n.max(axis=0)
-        zero = np.abs(t) <= _TOL_T * (nmax * nmax * nmax)
-        if not n.all():
-            zero |= (pairs[0] * pairs[3]) == 0.0  # |a||b| |a||d| = 0: a norm is 0
-        degenerate = zero.any()
+        # degenerate pairs: coplanar within rounding (|T| below a bound of its rounding
+        # error), or touching (an exactly zero vertex difference): contribute 0
+        at = np.abs(t)
+        if nb == 1:
+            thr = _TOL_T * float(n.max()) ** 3
+            degenerate = float(at.min()) <= thr or not n.all()
+        else:
+            nmax = n.max(axis=0)
+            thr = _TOL_T * (nmax * nmax * nmax)  # (B,)
+            degenerate = bool((at.min(axis=0) <= thr).any()) or not n.all()
         if degenerate:
+            zero = (at <= thr) | ((r[14] * r[20]) * (r[19] * r[25]) == 0.0)  # |a||b||c||d|
             t[zero] = 0.0
             t2[zero] = 0.0
             f[zero] = 0.0
@@ -356,34 +381,43 @@ class GLIPlan:
         # --- derivative: df = sum_k (D_k dT - T dD_k) / (T^2 + D_k^2)
         rr = d * d + t2
         if degenerate:  # no derivative where the GLI jumps (coplanar crossing / touching)
-            p3 = pairs[0:2] * n6[0:2]
+            p3 = (pd[0:2] - dots[0:2]) * n6[0:2]
             bad = zero & ((d1 <= _TOL_D * p3[0]) | (d2 <= _TOL_D * p3[1]))
             rr[:, bad] = np.inf
         ir = _SCALE / rr
         w = -t * ir  # d GLI / d D_k  (2, S, B)
         dr = d * ir
         wt = dr[0] + dr[1]  # d GLI / d T
-        w6 = np.concatenate([w, w, w], axis=0)
-        gn = w6 * (pairs + dots) / np.maximum(n6, _TINY)  # via the norms n = sqrt(s)
-        u6 = w6 * n6  # via the dot products
-        g12 = np.concatenate([gn, u6], axis=0).reshape(12, -1)
+        g12 = np.concatenate([pd * r[26:32], n6], axis=0)  # d D / d s (via n) | d D / d dots
+        g12 *= np.concatenate([w] * 6, axis=0)
+        g12 = g12.reshape(12, -1)
         f6 = _M_ADJ @ g12  # twice d GLI / d(s_a, s_b, s_c, s_d, L1, L2)  (6, S * B)
-        nbin = self._n_cell + self._n_slot
+        nbin = nc + self._n_slot
         fsum = np.bincount(self._batched("f", self._fbins, nb), f6.ravel(),
                            minlength=nbin * nb).reshape(nbin, nb)
-        gu = fsum[None, :self._n_cell] * u  # d GLI / d cells  (3, n_cell, B)
+        gu = fsum[None, :nc] * u[:, :nc]  # d GLI / d cells  (3, n_cell, B)
         # partner sums over the segment pairs of each slot (curve pair, segment):
         # Gm = sum(dT e'), Ge = sum(dT m'), e', m' those of the other segment
-        feat = np.concatenate([e5, mo], axis=0).take(self._part_seg, axis=1)  # (8, 2S, B)
-        feat *= np.concatenate([wt, wt], axis=0)
-        res = np.bincount(self._batched("p", self._pbins, nb), feat.ravel(),
-                          minlength=8 * self._n_slot * nb).reshape(8, self._n_slot, nb)
-        gm5 = res[0:5]
-        g_e = res[5:8] + fsum[None, self._n_cell:] * e.take(self._slot_seg, axis=1)
+        ns = self._n_slot
+        e5 = en5 - st5
+        if nb == 1:
+            wm = np.zeros(self._n_seg * 3 * ns)
+            nwt = -wt
+            wm[self._widx] = np.concatenate([wt, wt, nwt, nwt, fsum[nc:]], axis=0).ravel()
+            res = (np.concatenate([e5, mo], axis=0).reshape(8, -1)
+                   @ wm.reshape(self._n_seg, 3 * ns))[:, :, None]  # (8, 3 ns, 1)
+            gmm = res[0:5, 0:2 * ns]  # [g_m | -g_m]
+            g_e = res[5:8, 0:ns] + res[0:3, 2 * ns:]
+        else:
+            feat = np.concatenate([e5, mo], axis=0).take(self._part_seg, axis=1)
+            feat *= np.concatenate([wt, wt], axis=0)  # (8, 2S, B)
+            res = np.bincount(self._batched("p", self._pbins, nb), feat.ravel(),
+                              minlength=8 * ns * nb).reshape(8, ns, nb)
+            gmm = np.concatenate([res[0:5], -res[0:5]], axis=1)
+            g_e = res[5:8] + fsum[None, nc:] * e.take(self._slot_seg, axis=1)
         # e = r_end - r_start, m = r_start x r_end:
         #   d/d r_start = -g_e + r_end x g_m ; d/d r_end = g_e - r_start x g_m
-        ts5 = q.take(self._slot_ts5, axis=0)
-        c = _cross5(ts5[None], np.concatenate([gm5, -gm5], axis=1)[None])[0]
+        c = _cross5(q.take(self._slot_ts5, axis=0), gmm)
         x = np.concatenate([gu, g_e], axis=1)
         gw = np.concatenate([x, -x, c], axis=1)  # (3, 2 n_cell + 4 n_slot, B)
         size = self.n_pairs * n_pts * 3
@@ -448,8 +482,17 @@ def gli_vector(points: Any, curves: Sequence[Sequence[int]]) -> np.ndarray:
 
     Same as ``GLIPlan(curves).value(points)``; plans are cached per curves tuple.
     """
-    key = ("self", tuple(_check_curves(curves, "gli_vector: curves")))
-    return _cached_plan(key, lambda: GLIPlan(key[1])).value(points)
+    plan = None
+    try:  # fast path: curves given as sequences of Python ints, plan already cached
+        key = tuple(tuple(c) for c in curves)
+        if all(type(i) is int for c in key for i in c):
+            plan = _PLAN_CACHE.get(("self", key))
+    except TypeError:
+        pass
+    if plan is None:
+        checked = tuple(_check_curves(curves, "gli_vector: curves"))
+        plan = _cached_plan(("self", checked), lambda: GLIPlan(checked))
+    return plan.value(points)
 
 
 def _two_curve_plan(va: int, vb: int) -> GLIPlan:
