@@ -528,8 +528,8 @@ def _default_cache_path(kind: str, char: Character, threshold: float | None) -> 
         h.update(f.name.encode())
         h.update(f.read_bytes())
     lib_src = Path(library.__file__).parent
-    for f in sorted(lib_src.glob("*.py")):  # the generator's code is part of the key
-        h.update(f.read_bytes())
+    for name in ("library.py", "keyframes.py", "mirror.py", "pose_ik.py"):  # the generator
+        h.update((lib_src / name).read_bytes())
     return cache_dir() / f"default-{kind}-{h.hexdigest()[:16]}.npz"
 
 

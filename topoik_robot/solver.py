@@ -8,7 +8,7 @@ that returns its rows:
 
 - :func:`topology_term`    E_t = ||J_GLI dl + (G - G_c)||     (eqs. 4-5, change of GLI)
 - :func:`continuity_term`  E_m = ||J_pos dl + (p - p_c)||     (eqs. 6-8, change of positions)
-- :func:`style_term`       E_s = ||dl||                       (eq. 9, stay near the centre)
+- :func:`style_term`       E_s = ||A (l + dl)||               (eq. 9, stay near the centre)
 - :func:`positional_constraints`  J_j dl = target_j - p_j     (eqs. 10-11)
 - :func:`solve_kkt`        eq. 13 with M of eq. 14
 
@@ -86,28 +86,37 @@ class StepResult:
 
 
 # ----------------------------------------------------------------------------- energy terms
+#: Units of the energy terms, so the paper's weights (1.0, 0.2, 1.0) balance: a GLI change of
+#: 0.01, a joint displacement of 1 cm and one standard deviation of the latent space each
+#: cost about 1 (the paper does not state its units).
+GLI_UNIT = 0.01
+POSITION_UNIT = 0.01  # metres
+
+
 def topology_term(gli_jac: np.ndarray, gli: np.ndarray, gli_input: np.ndarray, w_t: float):
-    """Rows of E_t (eqs. 4-5): ``w_t (J_GLI dl + G - G_c) -> 0``; (a, n) and (a,)."""
-    return w_t * gli_jac, -w_t * (gli - gli_input)
+    """Rows of E_t (eqs. 4-5): ``w_t (J_GLI dl + G - G_c) / GLI_UNIT -> 0``; (a, n), (a,)."""
+    k = w_t / GLI_UNIT
+    return k * gli_jac, -k * (gli - gli_input)
 
 
 def continuity_term(pos_jac: np.ndarray, pos: np.ndarray, pos_input: np.ndarray, w_m: float):
-    """Rows of E_m (eqs. 6-8): ``w_m (J_pos dl + p - p_c) -> 0``; (3m, n) and (3m,)."""
-    return w_m * pos_jac, -w_m * (pos - pos_input).ravel()
+    """Rows of E_m (eqs. 6-8): ``w_m (J_pos dl + p - p_c) / POSITION_UNIT -> 0``; (3m, n), (3m,)."""
+    k = w_m / POSITION_UNIT
+    return k * pos_jac, -k * (pos - pos_input).ravel()
 
 
-def style_term(n_latent: int, n_total: int, w_s: float):
-    """Rows of E_s (eq. 9): ``w_s A dl -> 0``, A selecting the latent unknowns.
+def style_term(latent: np.ndarray, scale: np.ndarray, n_total: int, w_s: float):
+    """Rows of E_s (eq. 9): ``w_s A (l + dl) -> 0``, A = diag(1 / sigma) over the latent axes.
 
-    As in the paper, the style term damps the latent step; the posture stays near the
-    centre of the latent space because that space is rebuilt around the current posture's
-    neighbours every frame. (Pulling toward the neighbours' mean instead was measured to
-    make the free limbs jump when the neighbour set changes: 18 cm vs 4 cm p99 per frame.)
-    The global unknowns (root dx, dy, dyaw) carry no style.
+    The style term keeps the posture near the centre of the latent space, where the sample
+    postures are, measured in the samples' standard deviations (sigma, per axis; A is the
+    paper's diagonal matrix). The global unknowns (root dx, dy, dyaw) carry no style.
     """
-    a = np.zeros((n_latent, n_total))
-    a[:, :n_latent] = np.eye(n_latent) * w_s
-    return a, np.zeros(n_latent)
+    n = latent.size
+    inv = w_s / np.maximum(scale, 1e-3)
+    a = np.zeros((n, n_total))
+    a[:, :n] = np.diag(inv)
+    return a, -inv * latent
 
 
 def positional_constraints(jac: np.ndarray, pos: np.ndarray, targets: np.ndarray):
@@ -310,7 +319,7 @@ class TopologyIK:
             a, b = continuity_term(jac_l.reshape(-1, unknowns), points, points_in, self.w_m)
             blocks_m.append(a)
             blocks_b.append(b)
-            a, b = style_term(n, unknowns, self.w_s)
+            a, b = style_term(latent, space.scale, unknowns, self.w_s)
             blocks_m.append(a)
             blocks_b.append(b)
             h_mat, h = positional_constraints(jac_l[tidx], points[tidx], tpos)
@@ -352,15 +361,16 @@ class TopologyIK:
                 i = self.character.point_index(name)
             except KeyError:
                 raise TargetError(
-                    f"unknown target joint {name!r}; use a site ({', '.join(self.character.site_names)}) "
-                    "or a body name"
+                    f"unknown target joint {name!r}; use a site "
+                    f"({', '.join(self.character.site_names)}) or a body name"
                 ) from None
             try:
                 p = np.asarray(value, dtype=float)
             except (TypeError, ValueError):
                 raise TargetError(f"target {name!r} is not numeric: {value!r}") from None
             if p.shape != (3,):
-                raise TargetError(f"target {name!r} must be 3 numbers (x, y, z), got shape {p.shape}")
+                raise TargetError(
+                    f"target {name!r} must be 3 numbers (x, y, z), got shape {p.shape}")
             if not np.all(np.isfinite(p)):
                 raise TargetError(f"target {name!r} has a non-finite coordinate: {p.tolist()}")
             names.append(name)
