@@ -125,3 +125,41 @@ def test_clamps_are_counted(character) -> None:
     assert r.clamped.get("ltibia_rx", 0) >= 3
     lo = character.ranges[character.joint_index("ltibia_rx"), 0]
     assert np.allclose(r.poses[:3, character.hinge_qpos[character.joint_index("ltibia_rx")]], lo)
+
+
+def test_hand_relations_follow_source(character) -> None:
+    """131_04 (left hand on the hip, a subject with narrower hips and shorter upper arms):
+    the IK step brings each near-body hand joint to the source's position relative to the
+    hips/thighs/trunk, and changes nothing for hands far from the body."""
+    from topoik_robot.motions.retarget import _asf_leg, hand_relation_targets
+
+    sk, mo = _clip("131", "131_04")
+    lay = _layout(character)
+    names = character.body_names
+    ratio = lay.leg / _asf_leg(sk)
+    errs = {}
+    poses = {}
+    for on in (False, True):
+        r = retarget_amc(sk, mo, character, subsample=4, floor=False, hand_relations=on)
+        assert character.within_ranges(r.poses)
+        pts = character.points_batch(r.poses)
+        _, start, _ = asf_forward_kinematics(sk, mo, r.frames)
+        src = {n: (start[n] * sk.length_unit * ratio) @ U.T for n in names}
+        hum = {n: pts[:, character.point_index(f"body:{n}")] for n in names}
+        target, w = hand_relation_targets(src, hum, "l")
+        near = w > 0.99
+        errs[on] = np.linalg.norm(target - hum["lhand"], axis=1)[near]
+        if on:
+            far = w == 0
+            assert far.sum() > 10
+            arm = [character.hinge_qpos[character.joint_index(j)] for j in character.joint_names
+                   if j.startswith(("lhumerus", "lradius"))]
+            np.testing.assert_allclose(r.poses[np.ix_(far, arm)], poses[False][np.ix_(far, arm)],
+                                       atol=1e-12)
+        poses[on] = r.poses
+    print(f"\n131_04 left hand vs source relation: median {np.median(errs[False]) * 100:.1f} cm"
+          f" -> {np.median(errs[True]) * 100:.1f} cm ({errs[True].size} near-body frames)")
+    assert errs[True].size > 50
+    assert np.median(errs[False]) > 0.04
+    assert np.median(errs[True]) < 0.01
+    assert np.percentile(errs[True], 90) < 0.5 * np.percentile(errs[False], 90)

@@ -30,6 +30,14 @@ legs; then (``floor=True``) one vertical shift per clip puts the 10th percentile
 per-frame lowest collision point on z = 0, so the humanoid's own feet (whose ankle height
 differs from the subject's) meet the floor without moving airborne frames down.
 Orientation ``U R U^T`` as a quaternion (w, x, y, z).
+
+Hand relations (AMC, ``hand_relations=True``, the default): copied angles keep bone
+directions but not where a hand is relative to the body, and other proportions (a subject
+with narrower hips and a shorter upper arm, e.g. CMU 131) put a hand resting on the hip
+inside the humanoid's thigh. After the copy, a few damped-least-squares steps on the
+humerus and radius hinges put each hand joint that is within 25 cm of the hips, a thigh or
+the trunk at the source's position relative to the nearest such segment
+(:func:`preserve_hand_relations`). Kinematic only: no collision geometry is consulted.
 """
 
 from __future__ import annotations
@@ -338,6 +346,138 @@ def _from_world(lay: _Layout, world: dict[str, np.ndarray], root_rot: np.ndarray
             achieved[bone.name] = par
 
 
+# ---------------------------------------------------------------------- hand relations
+#: Segments a hand is placed relative to: (name, humanoid start body, end body), the
+#: source's segment being the same two joints of the ASF skeleton.
+RELATION_SEGMENTS: tuple[tuple[str, str, str], ...] = (
+    ("hips", "lfemur", "rfemur"),  # hip-joint centre to hip-joint centre
+    ("lfemur", "lfemur", "ltibia"), ("rfemur", "rfemur", "rtibia"),
+    ("lowerback", "lowerback", "upperback"), ("upperback", "upperback", "thorax"),
+    ("thorax", "thorax", "lowerneck"),
+)
+#: hand relations act fully within NEAR of the nearest segment, not at all beyond FAR (m,
+#: on the source scaled to the humanoid); SOFT is the softmin width over segments.
+RELATION_NEAR, RELATION_FAR, RELATION_SOFT = 0.12, 0.25, 0.02
+
+
+def _closest_on_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Point p (T, 3) vs segments a-b (T, K, 3): parameters t (T, K) and distances (T, K)."""
+    ab = b - a
+    t = np.einsum("tkj,tkj->tk", p[:, None] - a, ab) / np.maximum(
+        np.einsum("tkj,tkj->tk", ab, ab), 1e-12)
+    t = np.clip(t, 0.0, 1.0)
+    return t, np.linalg.norm(a + t[..., None] * ab - p[:, None], axis=2)
+
+
+def hand_relation_targets(src: dict[str, np.ndarray], hum: dict[str, np.ndarray],
+                          side: str) -> tuple[np.ndarray, np.ndarray]:
+    """Where the humanoid's ``side`` hand joint should be to keep the source's relation.
+
+    ``src``/``hum`` map joint (body) name -> (T, 3) positions, the source scaled to the
+    humanoid (root-relative, height ratio) and the humanoid after the angle copy. For each
+    segment of :data:`RELATION_SEGMENTS` the source hand is its closest point at parameter
+    ``t`` plus an offset ``o``; the humanoid target is its own segment's point at ``t`` plus
+    the same ``o`` (offsets scaled by the height ratio only: segment thickness is unknown
+    in the source, and per-segment length scaling measured worse), blended over segments
+    by a softmin of the source distances. Returns the target (T, 3) and the weight w (T,)
+    in [0, 1] (1 within RELATION_NEAR of the nearest segment, 0 beyond RELATION_FAR; the
+    final target is ``hand + w (target - hand)``).
+    """
+    p = src[f"{side}hand"]
+    a_s = np.stack([src[s] for _, s, _ in RELATION_SEGMENTS], 1)
+    b_s = np.stack([src[e] for _, _, e in RELATION_SEGMENTS], 1)
+    a_h = np.stack([hum[s] for _, s, _ in RELATION_SEGMENTS], 1)
+    b_h = np.stack([hum[e] for _, _, e in RELATION_SEGMENTS], 1)
+    t, dist = _closest_on_segments(p, a_s, b_s)
+    off = p[:, None] - (a_s + t[..., None] * (b_s - a_s))
+    tgt = a_h + t[..., None] * (b_h - a_h) + off  # (T, K, 3)
+    dmin = dist.min(axis=1)
+    soft = np.exp(-(dist - dmin[:, None]) / RELATION_SOFT)
+    soft /= soft.sum(axis=1, keepdims=True)
+    target = np.einsum("tk,tkj->tj", soft, tgt)
+    w = np.clip((RELATION_FAR - dmin) / (RELATION_FAR - RELATION_NEAR), 0.0, 1.0)
+    return target, w
+
+
+def _arm_fk(lay: _Layout, side: str, r_clav: np.ndarray, p_sh: np.ndarray,
+            ang: np.ndarray, need_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """Hand-joint position (T, 3) of arm ``side`` for humerus (3) + radius (1) angles
+    ``ang`` (T, 4), the wrist kept; and its Jacobian (T, 3, 4) if asked."""
+    m = lay.character.model
+    hum, rad, wri = (lay.by_name[f"{side}{n}"] for n in ("humerus", "radius", "wrist"))
+    hand = lay.by_name[f"{side}hand"]
+    r = r_clav
+    axes, pivots = [], []
+    for i in range(3):
+        axes.append(r @ hum.axes[i])
+        pivots.append(p_sh)
+        r = r @ _axis_angle_matrix(hum.axes[i], ang[:, i])
+    p_el = p_sh + r @ m.body_pos[rad.body]
+    axes.append(r @ rad.axes[0])
+    pivots.append(p_el)
+    r = r @ _axis_angle_matrix(rad.axes[0], ang[:, 3])
+    p_wr = p_el + r @ m.body_pos[wri.body]
+    r = r @ _bone_rotation(wri, ang[:, 4:])
+    p_hand = p_wr + r @ m.body_pos[hand.body]
+    if not need_jac:
+        return p_hand, None
+    jac = np.stack([np.cross(ax, p_hand - pv) for ax, pv in zip(axes, pivots, strict=True)],
+                   axis=2)
+    return p_hand, jac
+
+
+def preserve_hand_relations(lay: _Layout, q: np.ndarray, src: dict[str, np.ndarray],
+                            iterations: int = 12, damping: float = 0.03) -> np.ndarray:
+    """Re-aim the arms (humerus 3 + radius 1 hinges) so each hand joint keeps its source
+    relation to the nearest hip / thigh / trunk segment (:func:`hand_relation_targets`).
+
+    The angle copy keeps bone directions but not where a hand is relative to the body: on
+    other proportions (hip width, upper-arm length) a hand resting on the hip ends up inside
+    the thigh. Damped least squares (``dq = J^T (J J^T + damping^2 I)^-1 e``), vectorized
+    over frames, hinge ranges kept each step; clavicles, wrists and hands keep the copied
+    angles, frames with hands far from the body (w = 0) are unchanged. Purely kinematic:
+    no collision geometry. ``q`` (T, nq) is modified in place and returned.
+    """
+    char = lay.character
+    m, d = char.model, mujoco.MjData(char.model)
+    t = q.shape[0]
+    if t == 0:
+        return q
+    names = {n for _, s, e in RELATION_SEGMENTS for n in (s, e)} | {
+        f"{s}{b}" for s in "lr" for b in ("clavicle", "humerus", "hand")}
+    ids = {n: lay.by_name[n].body for n in names}
+    pos = {n: np.empty((t, 3)) for n in names}
+    rot = {s: np.empty((t, 3, 3)) for s in "lr"}
+    for i in range(t):
+        d.qpos[:] = q[i]
+        mujoco.mj_kinematics(m, d)
+        for n, b in ids.items():
+            pos[n][i] = d.xpos[b]
+        for s in "lr":
+            rot[s][i] = d.xmat[ids[f"{s}clavicle"]].reshape(3, 3)
+    for s in "lr":
+        target, w = hand_relation_targets(src, pos, s)
+        act = w > 0
+        if not np.any(act):
+            continue
+        hum, rad, wri = (lay.by_name[f"{s}{n}"] for n in ("humerus", "radius", "wrist"))
+        cols = np.concatenate([hum.qpos, rad.qpos, wri.qpos])
+        lo = np.concatenate([hum.lo, rad.lo, wri.lo])[:4]
+        hi = np.concatenate([hum.hi, rad.hi, wri.hi])[:4]
+        ang = q[np.ix_(act, cols)]
+        goal = pos[f"{s}hand"][act] + w[act, None] * (target[act] - pos[f"{s}hand"][act])
+        r_clav, p_sh = rot[s][act], pos[f"{s}humerus"][act]
+        for _ in range(iterations):
+            p, jac = _arm_fk(lay, s, r_clav, p_sh, ang, True)
+            err = goal - p
+            jjt = jac @ np.swapaxes(jac, 1, 2) + damping ** 2 * np.eye(3)
+            step = np.einsum("tji,tj->ti", jac, np.linalg.solve(jjt, err[..., None])[..., 0])
+            ang[:, :4] = np.clip(ang[:, :4] + step, lo, hi)
+        q[np.ix_(act, cols)] = ang
+    return q
+
+
 # ---------------------------------------------------------------------- ASF / AMC
 def asf_forward_kinematics(
     skeleton: AsfSkeleton, motion: AmcMotion, frames: np.ndarray | None = None
@@ -399,8 +539,13 @@ def retarget_amc(
     subsample: int = 1,
     frames: Sequence[int] | None = None,
     floor: bool = True,
+    hand_relations: bool = True,
 ) -> Retargeted:
-    """Retarget an AMC clip (parsed or a path) onto the humanoid; see the module docstring."""
+    """Retarget an AMC clip (parsed or a path) onto the humanoid; see the module docstring.
+
+    ``hand_relations`` re-aims the arms so hands near the hips/thighs/trunk keep the
+    source's relation to them (:func:`preserve_hand_relations`).
+    """
     if not isinstance(skeleton, AsfSkeleton):
         skeleton = read_asf(skeleton)
     if not isinstance(motion, AmcMotion):
@@ -414,7 +559,7 @@ def retarget_amc(
     t = idx.size
     q = np.zeros((t, char.nq))
     clamped: dict[str, int] = {}
-    rot, _, _ = asf_forward_kinematics(skeleton, motion, idx)
+    rot, starts, _ = asf_forward_kinematics(skeleton, motion, idx)
     # root
     root = motion.values["root"][idx]
     tpos = np.zeros((t, 3))
@@ -451,6 +596,11 @@ def retarget_amc(
     else:
         world = {n: U @ r @ U.T for n, r in rot.items() if n != "root"}
         _from_world(lay, world, root_rot, clamped, q)
+    if hand_relations:
+        # the source's joints in the humanoid's world: the root translation's mapping
+        src = {b.name: (starts[b.name] * skeleton.length_unit * ratio) @ U.T
+               for b in lay.bones if b.name in starts}
+        preserve_hand_relations(lay, q, src)
     if floor:
         _floor_shift(char, q)
     return Retargeted(source=Path(motion.path).stem, poses=q, frames=idx, clamped=clamped)
