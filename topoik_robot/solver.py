@@ -86,11 +86,13 @@ class StepResult:
 
 
 # ----------------------------------------------------------------------------- energy terms
-#: Units of the energy terms, so the paper's weights (1.0, 0.2, 1.0) balance: a GLI change of
-#: 0.01, a joint displacement of 1 cm and one standard deviation of the latent space each
-#: cost about 1 (the paper does not state its units).
+#: Units of the energy terms (the paper does not state its own): a GLI change of 0.01, a
+#: joint displacement of 2 mm and one standard deviation of the latent space each cost 1
+#: before weighting. With the paper's weights (1.0, 0.2, 1.0) these units gave the fewest
+#: penetrating frames on random short drags of the embedded database (benchmarks/
+#: bench_drags.py): with 1 cm instead of 2 mm free limbs drift twice as often.
 GLI_UNIT = 0.01
-POSITION_UNIT = 0.01  # metres
+POSITION_UNIT = 0.002  # metres
 
 
 def topology_term(gli_jac: np.ndarray, gli: np.ndarray, gli_input: np.ndarray, w_t: float):
