@@ -1,0 +1,114 @@
+"""Random short drags: how often does each method penetrate, on average?
+
+    python benchmarks/bench_drags.py [--trials 60] [--kinds basic chair ladder]
+
+The scripted scenarios (sim/scenarios) are single, hand-designed experiments. This
+benchmark complements them with many unbiased ones: start at a random database posture,
+hold the scene's usual joints (feet; on the ladder also the left hand and head), and drag
+the right hand over 60 frames to where it is a few frames later in the same motion
+primitive (5-30 cm away), so every target is reachable by a recorded posture. Each frame
+of both methods is audited in MuJoCo (self and object penetration deeper than 1 cm).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from topoik_robot import ContactAudit, KinematicIK, MotionDatabase, TopologyIK  # noqa: E402
+from topoik_robot._atomic import atomic_write_text  # noqa: E402
+
+HOLD = {"basic": ["lfoot", "rfoot"], "chair": ["lfoot", "rfoot"],
+        "ladder": ["lfoot", "rfoot", "lhand", "head"]}
+FRAMES = 60
+
+
+def trial_pairs(db: MotionDatabase, trials: int, joint: str, seed: int) -> list[tuple[int, int]]:
+    """(start, goal) record pairs of the same primitive, a few frames apart."""
+    ch = db.character
+    rng = np.random.default_rng(seed)
+    pairs = []
+    for _ in range(trials * 20):
+        i = int(rng.integers(len(db)))
+        near = np.flatnonzero((db.record_source == db.record_source[i])
+                              & (np.abs(db.record_frame - db.record_frame[i]) <= 12))
+        j = int(rng.choice(near))
+        d = np.linalg.norm(ch.site_position(db.poses[i], joint) - ch.site_position(db.poses[j], joint))
+        if 0.05 < d < 0.3:
+            pairs.append((i, j))
+        if len(pairs) == trials:
+            break
+    return pairs
+
+
+def run_kind(kind: str, trials: int, seed: int) -> dict:
+    db = MotionDatabase.default(kind)
+    ch = db.character
+    audit = ContactAudit(kind)
+    joint = "rhand"
+    out = {"db_size": len(db), "trials": 0}
+    per_trial = {"topology": [], "kinematic": []}
+    pairs = trial_pairs(db, trials, joint, seed)
+    for i, j in pairs:
+        start = db.poses[i]
+        a, b = ch.site_position(start, joint), ch.site_position(db.poses[j], joint)
+        held = {h: ch.site_position(start, h) for h in HOLD[kind]}
+        for name, cls in (("topology", TopologyIK), ("kinematic", KinematicIK)):
+            ik = cls(db)
+            q = start.copy()
+            bad = 0
+            for f in range(FRAMES):
+                s = 0.5 - 0.5 * np.cos(np.pi * f / (FRAMES - 1))
+                q = ik.step(q, {**held, joint: a + (b - a) * s})
+                report = audit.check(q)
+                bad += any(p.kind in ("self", "object") for p in report.penetrations)
+            per_trial[name].append(bad)
+    out["trials"] = len(pairs)
+    for name, bad in per_trial.items():
+        bad = np.array(bad)
+        out[name] = {"penetrating_frame_rate": float(bad.sum() / (FRAMES * max(len(bad), 1))),
+                     "trials_with_penetration": int((bad > 0).sum())}
+    t, k = np.array(per_trial["topology"]), np.array(per_trial["kinematic"])
+    out["topology_better"] = int((t < k).sum())
+    out["kinematic_better"] = int((t > k).sum())
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=60)
+    parser.add_argument("--kinds", nargs="+", default=["basic", "chair", "ladder"])
+    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "drags.json"))
+    args = parser.parse_args()
+    results = {}
+    for kind in args.kinds:
+        r = run_kind(kind, args.trials, args.seed)
+        results[kind] = r
+        print(f"{kind:7s} DB {r['db_size']:5d}, {r['trials']} drags: penetrating frames "
+              f"topology {100 * r['topology']['penetrating_frame_rate']:.1f} % "
+              f"({r['topology']['trials_with_penetration']} drags), CH05 "
+              f"{100 * r['kinematic']['penetrating_frame_rate']:.1f} % "
+              f"({r['kinematic']['trials_with_penetration']} drags); fewer with topology in "
+              f"{r['topology_better']}, more in {r['kinematic_better']}", flush=True)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out, json.dumps(results, indent=2))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
