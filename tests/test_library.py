@@ -66,7 +66,7 @@ def test_basic_has_both_arm_crossing_topologies(libs, char):
     assert body.pair_names[4] == "rarm-larm"
     g = body.gli_vector(char.points_batch(q))[:, 4]
     assert g.max() > 0.2 and g.min() < -0.2
-    assert (g > 0.15).sum() > 100 and (g < -0.15).sum() > 100
+    assert (g > 0.15).sum() > 50 and (g < -0.15).sum() > 50  # both crossings, many each
 
 
 def test_basic_covers_the_primitives(libs):

@@ -117,25 +117,25 @@ def _parser() -> argparse.ArgumentParser:
 def test_short_audit_end_to_end(name, tmp_path, capsys):
     path = [p for p in list_scenarios() if p.stem == name][0]
     out = tmp_path / name
-    args = _parser().parse_args(["audit", str(path), "--out", str(out), "--frames", "40",
+    args = _parser().parse_args(["audit", str(path), "--out", str(out), "--frames", "120",
                                  "--json"])
     assert args.func(args) == 0
     printed = json.loads(capsys.readouterr().out)
     report = json.loads((out / "report.json").read_text())
     assert printed["methods"].keys() == report["methods"].keys() == {"topology", "kinematic"}
-    assert report["frames"] == 40 and report["db_size"] > 0
+    assert report["frames"] == 120 and report["db_size"] > 0
     for m in ("topology", "kinematic"):
         s = report["methods"][m]
         for key in ("frames", "penetrating_frames", "max_depth", "mean_depth", "worst_pairs",
                     "dragged_error_median", "dragged_error_p90", "frame_time_median_ms",
                     "frame_time_p90_ms", "db_size", "floor_frames"):
             assert key in s, key
-        assert s["frames"] == 40
+        assert s["frames"] == 120
         motion = np.load(out / f"motion_{m}.npz", allow_pickle=False)
-        assert motion["qpos"].shape == (40, 57) and float(motion["fps"]) > 0
+        assert motion["qpos"].shape == (120, 57) and float(motion["fps"]) > 0
         assert np.all(np.isfinite(motion["qpos"]))
     rows = list(csv.DictReader((out / "frames.csv").open()))
-    assert len(rows) == 80 and {r["method"] for r in rows} == {"topology", "kinematic"}
+    assert len(rows) == 240 and {r["method"] for r in rows} == {"topology", "kinematic"}
     assert (out / "penetration.png").stat().st_size > 1000
     assert list((out / "frames").glob("frame_*.png"))
     assert not list(out.glob(".*.tmp"))  # atomic writes leave no temp files

@@ -628,7 +628,7 @@ def generate(
     char = character or Character()
     q, sources, src, frm = _raw(kind, char)
     audit = ContactAudit(kind)
-    in_range = np.array([char.within_ranges(x) for x in q])
+    in_range = np.array([char.within_ranges(x) for x in q]) & _plausible(kind, q, sources, src)
     clean = np.array([audit.check(x, TOLERANCE).ok if r else False
                       for x, r in zip(q, in_range, strict=True)])
     if stats is not None:
@@ -637,6 +637,16 @@ def generate(
                      dropped_audit=int((in_range & ~clean).sum()),
                      seconds=time.perf_counter() - t0)
     return q[clean], sources, src[clean], frm[clean]
+
+
+def _plausible(kind: str, q: np.ndarray, sources: list[str], src: np.ndarray) -> np.ndarray:
+    """Drop authoring artefacts the audit cannot see: a seated primitive whose IK lifted the
+    pelvis more than 0.3 m off the seat (the character would hover over the chair)."""
+    ok = np.ones(len(q), dtype=bool)
+    if kind == "chair":
+        seated = np.array([not sources[i].startswith("sit_down_stand_up") for i in src])
+        ok &= ~(seated & (q[:, 2] > _SEAT_Z + 0.3))
+    return ok
 
 
 @lru_cache(maxsize=3)
