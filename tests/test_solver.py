@@ -30,10 +30,13 @@ def _targets(character, pose, names=FEET_HAND, offset=None):
 def test_reaches_targets_taken_from_database_postures(db, character):
     ik = TopologyIK(db)
     rng = np.random.default_rng(0)
-    for i in rng.choice(len(db), size=6, replace=False):
+    for i in rng.choice(len(db), size=12, replace=False):
         goal = db.poses[i]
         targets = _targets(character, goal)
-        pose = db.poses[(i + 7) % len(db)].copy()
+        # start from the nearest other record, as when the user drags from a nearby posture
+        d = np.linalg.norm((db.points - db.points[i]).reshape(len(db), -1), axis=1)
+        d[i] = np.inf
+        pose = db.poses[int(np.argmin(d))].copy()
         for _ in range(6):
             pose = ik.step(pose, targets)
         assert ik.last_result.max_residual < 0.01, (i, ik.last_result.residuals)

@@ -28,8 +28,10 @@ Choices where the paper is silent or fragile (documented in the README):
 - Rank-deficient or conflicting constraints: eq. 13 is solved directly when it is well
   conditioned; otherwise by the null-space method with a damped pseudo-inverse, which
   meets the constraints in the least-squares sense (closest feasible posture) instead of
-  raising. The step is limited to ``max_step`` (radians, posture-vector norm) and the
-  result is clamped to the joint ranges; NaN can never leave ``step``.
+  raising. Joint ranges, inequalities the paper's equality-constrained step cannot
+  express, get one active-set round per iteration (hinges the step would push past their
+  range are held at the limit and eq. 13 is solved again); the step is limited to
+  ``max_step`` (posture-vector norm) and the result clamped; NaN never leaves ``step``.
 - CH05 (:class:`KinematicIK`) differs in exactly two ways: neighbours by joint-angle distance
   only, and no topology term.
 """
@@ -124,6 +126,28 @@ def style_term(latent: np.ndarray, scale: np.ndarray, n_total: int, w_s: float):
 def positional_constraints(jac: np.ndarray, pos: np.ndarray, targets: np.ndarray):
     """Rows of eqs. 10-11: ``J_j dl = target_j - p_j``; (3c, n) and (3c,)."""
     return jac.reshape(-1, jac.shape[-1]), (targets - pos).ravel()
+
+
+def joint_limit_constraints(space: LatentSpace, latent: np.ndarray, dl: np.ndarray,
+                            hinge_x: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                            n_total: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Rows that hold each hinge the step ``dl`` would push past its range at the limit.
+
+    Joint ranges are inequalities the paper's equality-constrained step cannot express:
+    clamping the result afterwards moves the constrained joints off their targets. An
+    active-set round instead adds ``B_h dl = limit_h - x_h`` for the violating hinges and
+    solves eq. 13 again. Returns (rows (v, n_total), values (v,)) or None when none is
+    violated.
+    """
+    n = space.dim
+    x_now = space.back_project(latent)[hinge_x]
+    x_new = x_now + space.basis[hinge_x] @ dl[:n]
+    over = (x_new > hi) | (x_new < lo)
+    if not over.any():
+        return None
+    rows = np.zeros((int(over.sum()), n_total))
+    rows[:, :n] = space.basis[hinge_x[over]]
+    return rows, np.clip(x_new[over], lo[over], hi[over]) - x_now[over]
 
 
 def solve_kkt(m: np.ndarray, b: np.ndarray, h_mat: np.ndarray, h: np.ndarray,
@@ -265,6 +289,9 @@ class TopologyIK:
         self._vectors = pose_to_vector(db.poses)
         self._interaction: InteractionCurves | None = db.interaction
         self._curve_idx = db.curves.point_indices
+        # hinge positions in the posture vector (root 6, then qpos[7:]) and their ranges
+        self._hinge_x = self.character.hinge_qpos - 1
+        self._hinge_lo, self._hinge_hi = self.character.ranges[:, 0], self.character.ranges[:, 1]
         topo = db.gli if db.object_gli is None else np.hstack([db.gli, db.object_gli])
         self._topology_features = topo
         self._kin_search = NearestSearch(self._vectors, use_tree=use_tree)
@@ -325,7 +352,14 @@ class TopologyIK:
             blocks_m.append(a)
             blocks_b.append(b)
             h_mat, h = positional_constraints(jac_l[tidx], points[tidx], tpos)
-            dl, rank, fallback = solve_kkt(np.vstack(blocks_m), np.concatenate(blocks_b), h_mat, h)
+            m_all, b_all = np.vstack(blocks_m), np.concatenate(blocks_b)
+            dl, rank, fallback = solve_kkt(m_all, b_all, h_mat, h)
+            limit = joint_limit_constraints(space, latent, dl, self._hinge_x, self._hinge_lo,
+                                            self._hinge_hi, unknowns)
+            if limit is not None:  # one active-set round: stop the hinges at their limits
+                dl, rank, fallback2 = solve_kkt(m_all, b_all, np.vstack([h_mat, limit[0]]),
+                                                np.concatenate([h, limit[1]]))
+                fallback = fallback or fallback2
             result.constraint_rank, result.fallback = rank, result.fallback or fallback
             dx = space.basis @ dl[:n]
             size = float(np.sqrt(dx @ dx + dl[n:] @ dl[n:]))
