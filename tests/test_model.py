@@ -6,7 +6,6 @@ import re
 import mujoco
 import numpy as np
 import pytest
-
 from conftest import REPO
 
 

@@ -9,9 +9,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 import pytest
 
+from topoik_robot import render
 from topoik_robot.audit import ContactAudit
 from topoik_robot.character import Character
-from topoik_robot import render
 
 
 @pytest.fixture(scope="module")

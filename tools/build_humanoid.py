@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from topoik_robot.motions.asf import euler_matrix, read_asf  # noqa: E402
+from topoik_robot.motions.asf import read_asf  # noqa: E402
 
 STATURE = 1.75  # m
 U = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # CMU (Y-up) -> MuJoCo (Z-up)
@@ -159,7 +159,8 @@ def build(asf_dir: Path) -> str:
     add = out.append
 
     def cap(body: str, a: float, b: float, r: float, key: str, cls: str = "body",
-            offset=np.zeros(3), name: str | None = None) -> None:
+            offset=None, name: str | None = None) -> None:
+        offset = np.zeros(3) if offset is None else offset
         p0, p1 = a * vec[body] + offset, b * vec[body] + offset
         real = REAL_RADIUS[key]
         add(f'<geom name="{body}_{name or key}" class="{cls}" type="capsule" size="{r:.4g}" '
@@ -174,7 +175,7 @@ def build(asf_dir: Path) -> str:
             add(f'<geom name="{body}_{name}" type="box" size="{fmt(half[:2])}" '
                 f'fromto="{fmt(a)} {fmt(b)}"/>')
 
-    def seg(body: str, segment: str, name: str, offset=np.zeros(3)) -> None:
+    def seg(body: str, segment: str, name: str, offset=None) -> None:
         """Capsule ``segment`` of CAPSULE/CAPSULE_SPAN on ``body``, geom ``<body>_<name>``."""
         r, key = CAPSULE[segment]
         a, b = CAPSULE_SPAN[segment]
