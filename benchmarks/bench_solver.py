@@ -76,19 +76,28 @@ def time_method(ik, start, targets) -> tuple[np.ndarray, float]:
     return np.array(times), float(np.median(err))
 
 
-def frame_time(db_full: MotionDatabase, sizes, frames: int) -> list[dict]:
+def frame_time(db_full: MotionDatabase, sizes, frames: int, repeats: int = 3) -> list[dict]:
+    """Both methods on the same drag, interleaved ``repeats`` times (the machine's load
+    drifts; interleaving keeps the comparison fair); median and p90 over all frames."""
     rng = np.random.default_rng(0)
     rows = []
     for size in sizes:
         idx = np.sort(rng.choice(len(db_full), size=min(size, len(db_full)), replace=False))
         db = db_full.subset(idx)
         start, targets = drag(db, frames)
+        solvers = {"topology": TopologyIK(db), "kinematic": KinematicIK(db)}
+        times: dict[str, list[np.ndarray]] = {name: [] for name in solvers}
+        errs: dict[str, float] = {}
+        for _ in range(repeats):
+            for name, ik in solvers.items():
+                t, errs[name] = time_method(ik, start, targets)
+                times[name].append(t)
         row = {"db_size": len(db)}
-        for name, cls in (("topology", TopologyIK), ("kinematic", KinematicIK)):
-            times, err = time_method(cls(db), start, targets)
-            row[name] = {"median_ms": 1e3 * float(np.median(times)),
-                         "p90_ms": 1e3 * float(np.percentile(times, 90)),
-                         "median_residual_m": err}
+        for name in solvers:
+            t = np.concatenate(times[name])
+            row[name] = {"median_ms": 1e3 * float(np.median(t)),
+                         "p90_ms": 1e3 * float(np.percentile(t, 90)),
+                         "median_residual_m": errs[name]}
         row["ratio"] = row["topology"]["median_ms"] / row["kinematic"]["median_ms"]
         rows.append(row)
         print(f"  DB {len(db):6d}: topology {row['topology']['median_ms']:.3f} ms "
