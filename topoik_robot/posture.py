@@ -59,20 +59,25 @@ def vector_to_pose(vectors: np.ndarray) -> np.ndarray:
     return np.concatenate([x[..., :3], rotvec_to_quat(x[..., 3:6]), x[..., 6:]], axis=-1)
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    x, y, z = v
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
 def right_jacobian(rotvec: np.ndarray) -> np.ndarray:
-    """SO(3) right Jacobian (3, 3): body angular velocity = J_r(phi) @ d(phi)/dt."""
-    phi = np.asarray(rotvec, dtype=float)
-    theta = float(np.linalg.norm(phi))
-    k = _skew(phi)
-    if theta < 1e-6:
-        return np.eye(3) - 0.5 * k + k @ k / 6.0
-    return (np.eye(3) - (1 - np.cos(theta)) / theta**2 * k
-            + (theta - np.sin(theta)) / theta**3 * (k @ k))
+    """SO(3) right Jacobian (3, 3): body angular velocity = J_r(phi) @ d(phi)/dt.
+
+    ``J_r = I - a [phi]x + b [phi]x^2`` with ``a = (1 - cos t) / t^2``,
+    ``b = (t - sin t) / t^3``, t = |phi| (series near 0); scalar math, called every iteration.
+    """
+    x, y, z = (float(v) for v in rotvec)
+    t2 = x * x + y * y + z * z
+    if t2 < 1e-12:
+        a, b = 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+    else:
+        t = math.sqrt(t2)
+        a, b = (1.0 - math.cos(t)) / t2, (t - math.sin(t)) / (t2 * t)
+    # [phi]x^2 = phi phi^T - t^2 I
+    return np.array([
+        [1.0 + b * (x * x - t2), a * z + b * x * y, -a * y + b * x * z],
+        [-a * z + b * x * y, 1.0 + b * (y * y - t2), a * x + b * y * z],
+        [a * y + b * x * z, -a * x + b * y * z, 1.0 + b * (z * z - t2)],
+    ])
 
 
 def velocity_jacobian(vector: np.ndarray) -> np.ndarray:

@@ -172,14 +172,19 @@ def solve_kkt(m: np.ndarray, b: np.ndarray, h_mat: np.ndarray, h: np.ndarray,
     y0, y = sol[:, 0], sol[:, 1:]
     schur = h_mat @ y
     schur = 0.5 * (schur + schur.T)
+    rhs = h_mat @ y0 - h
+    try:  # the usual case: H has full row rank, S is well conditioned
+        pivots = np.diag(np.linalg.cholesky(schur))
+        if pivots.min() ** 2 >= 1e-6 * pivots.max() ** 2:
+            return y0 - y @ np.linalg.solve(schur, rhs), c, False
+    except np.linalg.LinAlgError:
+        pass
     evals = np.linalg.eigvalsh(schur)
     top = max(float(evals[-1]), 1e-300)
     rank = int(np.sum(evals > 1e-8 * top))
-    fallback = rank < c or evals[0] < 1e-6 * top
-    if fallback:
-        schur.flat[:: c + 1] += damping * float(np.trace(schur)) / c
-    lam = np.linalg.solve(schur, h_mat @ y0 - h)
-    return y0 - y @ lam, rank, bool(fallback)
+    schur.flat[:: c + 1] += damping * float(np.trace(schur)) / c
+    lam = np.linalg.solve(schur, rhs)
+    return y0 - y @ lam, rank, True
 
 
 # ----------------------------------------------------------------------------- kinematics
