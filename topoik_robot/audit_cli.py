@@ -18,7 +18,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
-DEMO_FRAMES = 60
+DEMO_FRAMES = 120  # half the full 240: the drags are still slow enough to follow
 DEFAULT_DEMO_DIR = "topoik-demo"
 
 
