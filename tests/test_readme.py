@@ -20,3 +20,11 @@ def test_readme_setup_commands_match_ci():
 
 def test_readme_names_the_main_command():
     assert "topoik demo" in (REPO / "README.md").read_text()
+
+
+def test_readme_python_example_runs_penetration_free():
+    readme = (REPO / "README.md").read_text()
+    code = re.search(r"## Python.*?```python\n(.*?)```", readme, re.S).group(1)
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # the example asserts its own audit
+    assert max(namespace["ik"].last_result.residuals.values()) < 0.01
