@@ -27,7 +27,8 @@ class NearestSearch:
         n = self.features.shape[0]
         self.use_tree = (n >= KD_TREE_MIN_SIZE) if use_tree is None else use_tree
         self._tree = cKDTree(self.features) if self.use_tree else None
-        self._sq_norms = np.einsum("ij,ij->i", self.features, self.features)
+        #: squared norms of the features, (N,)
+        self.sq_norms = np.einsum("ij,ij->i", self.features, self.features)
 
     def __len__(self) -> int:
         return self.features.shape[0]
@@ -40,25 +41,28 @@ class NearestSearch:
             # One extra candidate lets ties at the boundary resolve by index, as brute force.
             dist, idx = self._tree.query(x, k=min(k + 1, n))
             dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
-            order = np.lexsort((idx, np.round(dist, 12)))[:k]
+            order = np.lexsort((idx, np.round(dist * dist, 10)))[:k]
             return idx[order]
-        d2 = self._sq_norms - 2.0 * (self.features @ x) + float(x @ x)
-        if k < n:
-            part = np.argpartition(d2, k)[: k + 1] if k + 1 < n else np.arange(n)
-        else:
-            part = np.arange(n)
-        dist = np.sqrt(np.maximum(d2[part], 0.0))
-        order = np.lexsort((part, np.round(dist, 12)))[:k]
+        d2 = self.sq_norms - 2.0 * (self.features @ x) + float(x @ x)
+        part = np.argpartition(d2, k)[: k + 1] if k + 1 < n else np.arange(n)
+        # squared distances order like distances; rounding lets exact ties fall to the index
+        order = np.lexsort((part, np.round(d2[part], 10)))[:k]
         return part[order]
 
 
 def nearest_in_subset(features: np.ndarray, subset: np.ndarray, x: np.ndarray,
-                      k: int) -> np.ndarray:
-    """The k records of ``subset`` nearest to ``x`` in ``features``, by (distance, index)."""
-    diff = features[subset] - x
-    dist = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-    order = np.lexsort((subset, np.round(dist, 12)))[:k]
-    return subset[order]
+                      k: int, sq_norms: np.ndarray | None = None) -> np.ndarray:
+    """The k records of ``subset`` nearest to ``x`` in ``features``, by (distance, index).
+
+    ``sq_norms`` (N,), the squared norms of ``features``, saves recomputing them per query.
+    """
+    f = features[subset]
+    sq = sq_norms[subset] if sq_norms is not None else np.einsum("ij,ij->i", f, f)
+    d2 = sq - 2.0 * (f @ x) + float(x @ x)
+    if k < subset.size:
+        part = np.argpartition(d2, k - 1)[:k]
+        d2, subset = d2[part], subset[part]
+    return subset[np.lexsort((subset, d2))][:k]
 
 
 @dataclass(frozen=True)

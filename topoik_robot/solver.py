@@ -38,6 +38,7 @@ Choices where the paper is silent or fragile (documented in the README):
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -335,11 +336,13 @@ class TopologyIK:
                             latent_dim=n, iterations=0, time=0.0)
         x = space.back_project(latent)
         current = self._place(vector_to_pose(x), frame, glob)
+        converged = False
         for it in range(self.iterations):
             points = self._kin.forward(current)
             if tidx.size and it > 0:
                 err = np.linalg.norm(points[tidx] - tpos, axis=1)
-                if np.all(err < self.tolerance):
+                if np.all(err < self.tolerance):  # "an optimal posture is found" (paper 6.3)
+                    converged = True
                     break
             jac_l = self._latent_jacobian(points, space, x, frame, glob, n_global)
             blocks_m, blocks_b = [], []
@@ -383,7 +386,8 @@ class TopologyIK:
             result.clamped = int(np.count_nonzero(clipped != candidate))
             current = clipped
             result.iterations = it + 1
-        points = self._kin.forward(current)
+        if not converged:
+            points = self._kin.forward(current)
         result.residuals = {nm: float(np.linalg.norm(points[i] - t))
                             for nm, i, t in zip(names, tidx, tpos, strict=True)}
         gli_ref = gli_in[:10] if gli_in is not None else self.db.curves.gli_vector(points_in)
@@ -437,7 +441,8 @@ class TopologyIK:
     def _latent_space(self, x_in: np.ndarray, gli_in: np.ndarray) -> LatentSpace:
         if self.use_topology:
             subset = self._topo_search.query(gli_in, self.n_topology)
-            idx = nearest_in_subset(self._vectors, subset, x_in, self.k)
+            idx = nearest_in_subset(self._vectors, subset, x_in, self.k,
+                                    self._kin_search.sq_norms)
         else:
             idx = self._kin_search.query(x_in, self.k)
         return LatentSpace.from_samples(self._vectors[idx], idx, self.latent_dim)
@@ -445,12 +450,14 @@ class TopologyIK:
     def _latent_jacobian(self, points, space: LatentSpace, x, frame, glob, n_global) -> np.ndarray:
         """d points / d (latent, global): (P, 3, n + n_global)."""
         jq = self._kin.jacobian(points)  # (P, 3, nv) w.r.t. qvel
+        n_pts, nv = jq.shape[0], jq.shape[2]
+        flat = jq.reshape(-1, nv)  # one 2-D product beats P small batched ones
         yaw = frame[2] + (glob[2] if n_global else 0.0)
-        c, s = np.cos(yaw), np.sin(yaw)
+        c, s = math.cos(yaw), math.sin(yaw)
         # posture-vector root position is in the normalized frame; rotation via J_r
-        jq[:, :, 0:3] = jq[:, :, 0:3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        jq[:, :, 3:6] = jq[:, :, 3:6] @ right_jacobian(x[3:6])
-        jl = jq @ space.basis  # (P, 3, n)
+        flat[:, 0:3] = flat[:, 0:3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        flat[:, 3:6] = flat[:, 3:6] @ right_jacobian(x[3:6])
+        jl = (flat @ space.basis).reshape(n_pts, 3, -1)  # (P, 3, n)
         if not n_global:
             return jl
         root = points[0]
