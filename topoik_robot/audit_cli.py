@@ -42,7 +42,8 @@ def _progress(enabled: bool):
 
 
 def _write_table(out: Path, reports: list[dict[str, Any]]) -> None:
-    from .scenario import atomic_write_text, table2
+    from ._atomic import atomic_write_text
+    from .scenario import table2
 
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "table2.md", "# Table 2, reproduced (plus penetration columns)\n\n"

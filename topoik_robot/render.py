@@ -22,7 +22,6 @@ import sys
 _USER_GL = os.environ.get("MUJOCO_GL")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import tempfile  # noqa: E402
 from collections.abc import Iterable, Mapping, Sequence  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -30,6 +29,7 @@ from pathlib import Path  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ._atomic import atomic_write  # noqa: E402
 from .audit import AuditReport, ContactAudit  # noqa: E402
 from .errors import TopoIKError  # noqa: E402
 
@@ -248,24 +248,13 @@ def side_by_side(images: Sequence[np.ndarray], labels: Sequence[str] = (),
     return np.asarray(canvas)
 
 
-def _atomic_target(path: Path) -> tuple[int, str]:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-
-
 def save_png(image: np.ndarray, path: str | Path) -> Path:
     """Write an (H, W, 3) uint8 picture as PNG, atomically (temp file + os.replace)."""
     Image, _ = _require_pil()
     path = Path(path)
-    fd, tmp = _atomic_target(path)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            Image.fromarray(np.ascontiguousarray(image)).save(fh, format="PNG")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return atomic_write(path, lambda fh: Image.fromarray(np.ascontiguousarray(image))
+                        .save(fh, format="PNG"))
 
 
 def render_comparison(renderer: SceneRenderer, poses: Mapping[str, np.ndarray],
@@ -317,14 +306,8 @@ def plot_penetration(depths: Mapping[str, np.ndarray], path: str | Path, *, tole
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
         fig.tight_layout()
-        fd, tmp = _atomic_target(path)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fig.savefig(fh, format="png")
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, lambda fh: fig.savefig(fh, format="png"))
     finally:
         plt.close(fig)
     return path

@@ -49,9 +49,7 @@ import csv
 import io
 import json
 import math
-import os
 import re
-import tempfile
 import time
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
@@ -61,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from ._atomic import atomic_write_text, save_npz
 from ._resources import data_path
 from .audit import SCENES, AuditReport, ContactAudit, MotionAudit
 from .character import Character
@@ -646,23 +645,6 @@ def build_report(run: ScenarioRun) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- outputs
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    """Write text to ``path`` atomically (temp file in the same folder + os.replace)."""
-    _atomic_write_bytes(Path(path), text.encode("utf-8"))
-
-
 def frames_csv(run: ScenarioRun) -> str:
     """One row per frame and method."""
     buf = io.StringIO()
@@ -707,9 +689,7 @@ def write_outputs(run: ScenarioRun, out_dir: str | Path, *, report: dict | None 
     report = report if report is not None else build_report(run)
     sc = run.scenario
     for method, r in run.runs.items():
-        buf = io.BytesIO()
-        np.savez(buf, qpos=r.qpos, fps=np.float64(sc.fps))
-        _atomic_write_bytes(out / f"motion_{method}.npz", buf.getvalue())
+        save_npz(out / f"motion_{method}.npz", qpos=r.qpos, fps=np.float64(sc.fps))
     atomic_write_text(out / "frames.csv", frames_csv(run))
     files = ["report.json", "frames.csv"] + [f"motion_{m}.npz" for m in run.runs]
     if pictures:
