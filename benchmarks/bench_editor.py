@@ -83,7 +83,8 @@ def bench_viewer(db_path: Path, seconds: float) -> dict | None:
 
 def screenshot(db: MotionDatabase, path: Path) -> Path:
     import mujoco
-    from PIL import Image
+
+    from topoik_robot.render import save_png
 
     ed = PostureEditor(db)
     ch = ed.character
@@ -106,10 +107,7 @@ def screenshot(db: MotionDatabase, path: Path) -> Path:
     cam.distance, cam.azimuth, cam.elevation = 3.2, 150.0, -12.0
     r.update_scene(ed.data, cam)
     img = r.render()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    Image.fromarray(img).save(tmp, format="PNG")
-    os.replace(tmp, path)
+    save_png(img, path)
     print(f"screenshot: {path} (penetrations {ed.report.count}: {sorted(ed.report.bodies)})")
     return path
 

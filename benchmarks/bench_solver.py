@@ -33,6 +33,7 @@ sys.path.insert(0, str(REPO))
 CMU = REPO.parent / "shared" / "data" / "cmu" / "asfamc"
 
 from topoik_robot import Character, KinematicIK, MotionDatabase, TopologyIK  # noqa: E402
+from topoik_robot._atomic import atomic_write_text  # noqa: E402
 
 TRAIN = {"13": ["13_29", "13_30", "13_31", "13_17"], "19": ["19_15"], "143": ["143_35"],
          "135": ["135_06"], "02": ["02_07", "02_01"], "93": ["93_04", "93_05"],
@@ -182,9 +183,7 @@ def main() -> int:
     results["accuracy"] = accuracy(db, held.poses, frames=8)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(results, indent=2))
-    os.replace(tmp, out)
+    atomic_write_text(out, json.dumps(results, indent=2))
     print(f"wrote {out}")
     return 0
 
