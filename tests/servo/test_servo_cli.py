@@ -73,8 +73,10 @@ def test_play_refuses_self_penetrating_poses(tmp_path, capsys):
 
 
 def test_play_rejects_bad_inputs(tmp_path, motion, capsys):
-    code, _, err = run(["servo", "play", "scenario.toml", "--port", "mock"], capsys)
-    assert code == 1 and "only MOTION.npz" in err and "scenario" in err
+    code, _, err = run(["servo", "play", "missing.toml", "--port", "mock"], capsys)
+    assert code == 1 and "missing.toml" in err and "scenario" in err
+    code, _, err = run(["servo", "play", "motion.bvh", "--port", "mock"], capsys)
+    assert code == 1 and "MOTION.npz" in err and "SCENARIO.toml" in err
     np.savez(tmp_path / "nokey.npz", poses=np.zeros((2, 3)))
     code, _, err = run(["servo", "play", str(tmp_path / "nokey.npz"), "--port", "mock"], capsys)
     assert code == 1 and "no 'qpos'" in err
@@ -118,3 +120,11 @@ def test_scan_protocol1_by_id(capsys):
 def test_scan_bad_ids(capsys):
     code, _, err = run(["servo", "scan", "--port", "mock", "--ids", "x"], capsys)
     assert code == 1 and "bad --ids" in err
+
+
+def test_play_a_scenario_synthesizes_then_streams(capsys):
+    path = data_path("sim", "scenarios", "chair_setup1.toml")
+    code, out, err = run(["servo", "play", str(path), "--port", "mock", "--allow-collisions"],
+                         capsys)
+    assert code == 0, err
+    assert "240" in out + err  # every synthesized frame was streamed

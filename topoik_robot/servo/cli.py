@@ -31,10 +31,12 @@ def add_subcommands(subparsers) -> None:
     play = sub.add_parser(
         "play", help="retarget a motion and stream it to the servos",
         description="Retarget MOTION.npz (key 'qpos' of shape (T, nq) of the project "
-                    "humanoid, optional 'fps') to the servo map's joints, check the servo "
+                    "humanoid, optional 'fps'), or the motion a SCENARIO.toml synthesizes, "
+                    "to the servo map's joints, check the servo "
                     "poses for self-penetration, then stream them with per-servo velocity "
                     "limits. Torque is turned off at the end, on Ctrl-C and on any error.")
-    play.add_argument("motion", help="MOTION.npz (scenario playback is not supported yet)")
+    play.add_argument("motion", help="MOTION.npz (key 'qpos'), or a SCENARIO.toml to synthesize "
+                      "with the topology-aware solver first")
     play.add_argument("--robot", default=None,
                       help="servo map TOML (default: the packaged hardware/op3.toml)")
     play.add_argument("--port", default="/dev/ttyUSB0",
@@ -85,11 +87,13 @@ def _err(msg: str) -> None:
 
 
 def load_motion(path: str | Path, fps: float | None = None) -> tuple[np.ndarray, float]:
-    """(qpos (T, nq), fps) from a MOTION.npz; a clear ServoError for anything else."""
+    """(qpos (T, nq), fps) from a MOTION.npz, or from a SCENARIO.toml: the scenario is run
+    with the topology-aware solver and its synthesized motion is played."""
     p = Path(path)
+    if p.suffix.lower() == ".toml":
+        return _scenario_motion(p, fps)
     if p.suffix.lower() != ".npz":
-        raise ServoError(f"{p}: only MOTION.npz files can be played for now (scenario "
-                         "playback is not supported yet); expected a .npz with key 'qpos'")
+        raise ServoError(f"{p}: expected a MOTION.npz (key 'qpos') or a SCENARIO.toml")
     if not p.is_file():
         raise ServoError(f"motion file not found: {p}")
     try:
@@ -106,6 +110,18 @@ def load_motion(path: str | Path, fps: float | None = None) -> tuple[np.ndarray,
     if not (np.isfinite(rate) and rate > 0):
         raise ServoError(f"{p}: fps must be positive, got {rate}")
     return qpos, float(rate)
+
+
+def _scenario_motion(path: Path, fps: float | None) -> tuple[np.ndarray, float]:
+    from ..errors import TopoIKError
+    from ..scenario import load_scenario, run_scenario
+
+    try:
+        scenario = load_scenario(path)
+        run = run_scenario(scenario, methods=("topology",))
+    except TopoIKError as exc:
+        raise ServoError(f"{path}: cannot run the scenario: {exc}") from exc
+    return run.runs["topology"].qpos, float(fps if fps is not None else scenario.fps)
 
 
 def _source(humanoid: str | None):
