@@ -215,6 +215,19 @@ def list_scenarios(folder: str | Path | None = None) -> list[Path]:
     return sorted(folder.glob("*.toml"), key=lambda p: (order.get(p.stem, 99), p.name))
 
 
+def _display_path(path: str | Path) -> str:
+    """A packaged scenario as ``sim/scenarios/<name>``; a user's file relative to the
+    current folder when it is inside it (reports should not name a machine's paths)."""
+    p = Path(path).resolve()
+    packaged = scenarios_dir().resolve()
+    if p.parent == packaged:
+        return f"sim/scenarios/{p.name}"
+    try:
+        return str(p.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def resolve_scenario_path(name: str | Path) -> Path:
     """A scenario file path, or the name of a packaged scenario (``basic``, ``ladder``...)."""
     p = Path(name)
@@ -629,7 +642,7 @@ def build_report(run: ScenarioRun) -> dict[str, Any]:
     return {
         "scenario": sc.name,
         "description": sc.description,
-        "file": str(sc.path) if sc.path else None,
+        "file": _display_path(sc.path) if sc.path else None,
         "scene": sc.scene,
         "database": sc.database,
         "db_size": run.db_size,
