@@ -18,7 +18,6 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_v] = "1"
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -28,7 +27,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from topoik_robot import ContactAudit, KinematicIK, MotionDatabase, TopologyIK  # noqa: E402
-from topoik_robot._atomic import atomic_write_text  # noqa: E402
+from topoik_robot._atomic import write_json  # noqa: E402
 
 HOLD = {"basic": ["lfoot", "rfoot"], "chair": ["lfoot", "rfoot"],
         "ladder": ["lfoot", "rfoot", "lhand", "head"]}
@@ -103,10 +102,7 @@ def main() -> int:
               f"{100 * r['kinematic']['penetrating_frame_rate']:.1f} % "
               f"({r['kinematic']['trials_with_penetration']} drags); fewer with topology in "
               f"{r['topology_better']}, more in {r['kinematic_better']}", flush=True)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out, json.dumps(results, indent=2))
-    print(f"wrote {out}")
+    write_json(args.out, results)
     return 0
 
 

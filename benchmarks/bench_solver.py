@@ -21,7 +21,6 @@ for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_v] = "1"  # "on one core"
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -33,7 +32,7 @@ sys.path.insert(0, str(REPO))
 CMU = REPO.parent / "shared" / "data" / "cmu" / "asfamc"
 
 from topoik_robot import Character, KinematicIK, MotionDatabase, TopologyIK  # noqa: E402
-from topoik_robot._atomic import atomic_write_text  # noqa: E402
+from topoik_robot._atomic import write_json  # noqa: E402
 
 TRAIN = {"13": ["13_29", "13_30", "13_31", "13_17"], "19": ["19_15"], "143": ["143_35"],
          "135": ["135_06"], "02": ["02_07", "02_01"], "93": ["93_04", "93_05"],
@@ -181,10 +180,7 @@ def main() -> int:
     print("accuracy (held-out clips):")
     held = clip_db(HELD_OUT, ch, subsample=8)
     results["accuracy"] = accuracy(db, held.poses, frames=8)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out, json.dumps(results, indent=2))
-    print(f"wrote {out}")
+    write_json(args.out, results)
     return 0
 
 

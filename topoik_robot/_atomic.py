@@ -59,3 +59,14 @@ def save_npz(path: str | Path, **arrays: object) -> Path:
     import numpy as np
 
     return atomic_write(path, lambda fh: np.savez(fh, **arrays))
+
+
+def write_json(path: str | Path, data: object) -> Path:
+    """Write ``data`` as indented JSON atomically, creating the folder; prints the path."""
+    import json
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(data, indent=2) + "\n")
+    print(f"wrote {path}")
+    return path
