@@ -158,6 +158,15 @@ def accuracy(train: MotionDatabase, test_poses: np.ndarray, frames: int) -> dict
     return out
 
 
+def accuracy_leave_out(db: MotionDatabase, frames: int, n: int = 60) -> dict:
+    """The paper's own tuning protocol (section 8): random database postures are removed
+    from the database and synthesized from their end effectors."""
+    rng = np.random.default_rng(3)
+    out_idx = np.sort(rng.choice(len(db), size=n, replace=False))
+    keep = np.setdiff1d(np.arange(len(db)), out_idx)
+    return accuracy(db.subset(keep), db.poses[out_idx], frames)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer frames and no 1M database")
@@ -180,6 +189,8 @@ def main() -> int:
     print("accuracy (held-out clips):")
     held = clip_db(HELD_OUT, ch, subsample=8)
     results["accuracy"] = accuracy(db, held.poses, frames=8)
+    print("accuracy (database postures left out, the paper's protocol):")
+    results["accuracy_leave_out"] = accuracy_leave_out(db, frames=8)
     write_json(args.out, results)
     return 0
 
