@@ -66,6 +66,12 @@ def test_check_many_summarizes_a_motion(audit, character):
     assert motion.worst_pairs()[0][1] == 2 or motion.worst_pairs()[0][1] == 1
 
 
+def test_character_and_object_bodies_are_told_apart():
+    chair = ContactAudit("chair")
+    assert "lhand" in chair.character_bodies and "root" in chair.character_bodies
+    assert "chair" not in chair.character_bodies and "world" not in chair.character_bodies
+
+
 def test_bad_input(audit):
     with pytest.raises(PoseError):
         audit.check(np.zeros(5))

@@ -198,10 +198,6 @@ class Character:
                 mujoco.mj_jacSite(m, d, jac[k], None, int(i) - nb)
         return jac
 
-    def qpos_to_qvel_map(self) -> np.ndarray:
-        """Indices into qpos of the hinges, aligned with their dof indices (for Jacobians)."""
-        return self.hinge_qpos
-
     # ------------------------------------------------------------------ normalization
     def heading(self, pose: np.ndarray) -> float:
         """Root rotation about the vertical axis, radians (yaw of the root's forward axis)."""

@@ -3,8 +3,9 @@
 A pose (``qpos``, length nq) holds the root quaternion, which cannot be blended linearly.
 The *posture vector* (length nv) replaces it by a rotation vector:
 ``x = [root position (3, m), root rotation vector (3, rad), hinge angles (nv - 6, rad)]``.
-Its dimension equals MuJoCo's velocity space, and :func:`velocity_jacobian` maps a change of
-``x`` to the change of ``qvel`` so MuJoCo's Jacobians chain with the PCA basis.
+Its dimension equals MuJoCo's velocity space; only the root rotation differs, and
+:func:`right_jacobian` maps a change of its rotation vector to MuJoCo's body-frame angular
+velocity, so MuJoCo's Jacobians chain with the PCA basis.
 """
 
 from __future__ import annotations
@@ -78,14 +79,3 @@ def right_jacobian(rotvec: np.ndarray) -> np.ndarray:
         [-a * z + b * x * y, 1.0 + b * (y * y - t2), a * x + b * y * z],
         [a * y + b * x * z, -a * x + b * y * z, 1.0 + b * (z * z - t2)],
     ])
-
-
-def velocity_jacobian(vector: np.ndarray) -> np.ndarray:
-    """d(qvel)/d(x) at a posture vector, (nv, nv): identity but the root-rotation block.
-
-    MuJoCo's free-joint angular velocity is in the body frame, hence the right Jacobian.
-    """
-    nv = vector.shape[-1]
-    d = np.eye(nv)
-    d[3:6, 3:6] = right_jacobian(vector[3:6])
-    return d
