@@ -201,10 +201,7 @@ class Character:
     # ------------------------------------------------------------------ normalization
     def heading(self, pose: np.ndarray) -> float:
         """Root rotation about the vertical axis, radians (yaw of the root's forward axis)."""
-        w, x, y, z = pose[3:7]
-        fx = 1 - 2 * (y * y + z * z)
-        fy = 2 * (x * y + w * z)
-        return float(np.arctan2(fy, fx))
+        return float(_yaw(np.asarray(pose, dtype=float)[3:7]))
 
     def normalize(self, pose: np.ndarray) -> np.ndarray:
         """Remove the root's horizontal translation and its rotation about the vertical axis.
@@ -212,34 +209,17 @@ class Character:
         Works on (nq,) or (B, nq); the root height and tilt are kept.
         """
         q = np.array(pose, dtype=float, copy=True)
-        if q.ndim == 1:  # the per-frame path: scalar math beats array overhead
-            w, x, y, z = (float(v) for v in q[3:7])
-            yaw = math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
-            c, s = math.cos(-yaw / 2), math.sin(-yaw / 2)
-            r = (c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w)
-            norm = math.sqrt(sum(v * v for v in r))
-            q[3:7] = [v / norm for v in r]
-            q[0:2] = 0.0
-            return q
-        single = False
-        q2 = q
-        w, x, y, z = q2[:, 3], q2[:, 4], q2[:, 5], q2[:, 6]
-        yaw = np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
-        # q_new = q_z(-yaw) * q
-        c, s = np.cos(-yaw / 2), np.sin(-yaw / 2)
-        q2[:, 3:7] = np.stack([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w], axis=1)
-        q2[:, 3:7] /= np.linalg.norm(q2[:, 3:7], axis=1, keepdims=True)
-        q2[:, 0:2] = 0.0
-        return q2[0] if single else q2
+        turned = _turn(q[..., 3:7], -_yaw(q[..., 3:7]))
+        q[..., 3:7] = turned / np.linalg.norm(turned, axis=-1, keepdims=True)
+        q[..., 0:2] = 0.0
+        return q
 
     def place(self, pose: np.ndarray, xy: Sequence[float], yaw: float) -> np.ndarray:
         """Inverse of :meth:`normalize`: rotate a pose about the vertical axis by ``yaw``
         (radians, about the world origin) and shift it horizontally by ``xy`` (metres)."""
         q = np.array(pose, dtype=float, copy=True)
-        c, s = np.cos(yaw / 2), np.sin(yaw / 2)
-        w, x, y, z = q[3:7]
-        q[3:7] = [c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w]
-        cy, sy = np.cos(yaw), np.sin(yaw)
+        q[3:7] = _turn(q[3:7], yaw)
+        cy, sy = math.cos(yaw), math.sin(yaw)
         px, py = q[0], q[1]
         q[0] = cy * px - sy * py + xy[0]
         q[1] = sy * px + cy * py + xy[1]
@@ -261,6 +241,26 @@ class Character:
         q = np.array(pose, dtype=float, copy=True)
         q[2] -= self.lowest_point(q)
         return q
+
+
+def _yaw(quat: np.ndarray) -> np.ndarray | float:
+    """Yaw (radians) of the forward axis of unit quaternions (..., 4) w x y z."""
+    if quat.ndim == 1:  # the per-frame path: scalar math beats array overhead
+        w, x, y, z = (float(v) for v in quat)
+        return math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    return np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+
+
+def _turn(quat: np.ndarray, yaw: np.ndarray | float) -> np.ndarray:
+    """``q_z(yaw) * quat``: quaternions (..., 4) turned about the world vertical axis."""
+    if quat.ndim == 1:
+        w, x, y, z = (float(v) for v in quat)
+        c, s = math.cos(yaw / 2), math.sin(yaw / 2)
+        return np.array([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w])
+    c, s = np.cos(yaw / 2), np.sin(yaw / 2)
+    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    return np.stack([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w], axis=-1)
 
 
 def _geom_lowest(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
