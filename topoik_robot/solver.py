@@ -197,8 +197,7 @@ class _Kinematics:
         self.character = ch
         m = ch.model
         self.model = m
-        self.data = ch._data
-        nb = m.nbody - 1
+        self.data = ch.kinematics(ch.default_pose())  # the character's (reused) MjData
         point_body = np.concatenate([np.arange(1, m.nbody), m.site_bodyid]).astype(int)
         dof_body = m.dof_bodyid.astype(int)
         # ancestor[p, j]: dof j moves point p (its body is p's body or an ancestor of it)
@@ -210,16 +209,12 @@ class _Kinematics:
                 b = int(m.body_parentid[b])
             anc[p] = np.isin(dof_body, list(chain))
         self.ancestor = anc.astype(float)
-        self.nb = nb
         self.hinge_jnt = np.array([j for j in range(1, m.njnt)], dtype=int)
         self.hinge_dof = m.jnt_dofadr[self.hinge_jnt].astype(int)
 
     def forward(self, pose: np.ndarray) -> np.ndarray:
-        d = self.data
-        d.qpos[:] = pose
-        import mujoco  # local import keeps module import light
-
-        mujoco.mj_kinematics(self.model, d)
+        """Joint positions (P, 3) of an already validated pose; fills the data for jacobian."""
+        d = self.character.kinematics(pose)
         return np.concatenate([d.xpos[1:], d.site_xpos])
 
     def jacobian(self, points: np.ndarray) -> np.ndarray:
@@ -299,7 +294,6 @@ class TopologyIK:
         self._hinge_x = self.character.hinge_qpos - 1
         self._hinge_lo, self._hinge_hi = self.character.ranges[:, 0], self.character.ranges[:, 1]
         topo = db.gli if db.object_gli is None else np.hstack([db.gli, db.object_gli])
-        self._topology_features = topo
         self._kin_search = NearestSearch(self._vectors, use_tree=use_tree)
         self._topo_search = NearestSearch(topo, use_tree=use_tree)
         self.last_result: StepResult | None = None
