@@ -8,6 +8,11 @@ from __future__ import annotations
 import os as _os
 import sys as _sys
 
+if not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")) \
+        and _sys.platform.startswith("linux"):
+    # Headless: offscreen rendering needs EGL; mujoco reads this when it is first imported.
+    _os.environ.setdefault("MUJOCO_GL", "egl")
+
 if "numpy" not in _sys.modules:
     # Each IK frame solves many small (30-60 wide) linear systems: threaded BLAS is slower
     # there and collapses when cores are busy. Users who set these variables keep theirs.

@@ -7,31 +7,25 @@ held joints' targets as green spheres. Each method is rendered on its own with t
 camera and the pictures are put side by side.
 
 Offscreen rendering uses :class:`mujoco.Renderer`. Headless machines need an EGL or
-OSMesa GL backend: this module sets ``MUJOCO_GL=egl`` when it is unset (effective when
-it is imported before mujoco); if mujoco was imported first without ``MUJOCO_GL`` and
-there is no display, the EGL (then OSMesa) context is selected before the first renderer
-is made. A machine where no backend works raises :class:`RenderError` with a clear message.
+OSMesa GL backend: importing :mod:`topoik_robot` sets ``MUJOCO_GL=egl`` when there is no
+display and the variable is unset. A machine where no backend works raises
+:class:`RenderError` with a clear message.
 Plots need matplotlib (the ``viz`` extra); PNG files are written atomically.
 """
 
 from __future__ import annotations
 
 import os
-import sys
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 
-_USER_GL = os.environ.get("MUJOCO_GL")
-os.environ.setdefault("MUJOCO_GL", "egl")
+import mujoco
+import numpy as np
 
-from collections.abc import Iterable, Mapping, Sequence  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ._atomic import atomic_write  # noqa: E402
-from .audit import AuditReport, ContactAudit  # noqa: E402
-from .errors import TopoIKError  # noqa: E402
+from ._atomic import atomic_write
+from .audit import AuditReport, ContactAudit
+from .errors import TopoIKError
 
 #: Colours (RGBA, 0-1) as in the paper's figures.
 METHOD_COLOURS: dict[str, tuple[float, float, float, float]] = {
@@ -58,55 +52,8 @@ class Camera:
     elevation: float = -15.0
 
 
-_BACKEND_CHECKED = False
-
-
-def _select_gl_backend() -> None:
-    """Make sure mujoco's offscreen renderer uses a headless-capable GL context.
-
-    Must run before the first :class:`mujoco.Renderer` (a failed GL attempt can leave the
-    process unable to try another backend, so the choice is made up front).
-    """
-    global _BACKEND_CHECKED
-    if _BACKEND_CHECKED:
-        return
-    _BACKEND_CHECKED = True
-    try:
-        from mujoco.rendering.classic import gl_context
-    except ImportError:  # older mujoco layout
-        try:
-            from mujoco import gl_context  # type: ignore[no-redef]
-        except ImportError:
-            return
-    chosen = getattr(gl_context, "_MUJOCO_GL", None)
-    wanted = (_USER_GL or "egl").lower().strip()
-    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    if chosen is None or chosen == wanted or not sys.platform.startswith("linux"):
-        return
-    if chosen != "" or not headless:
-        return  # the user (or the environment) chose a backend on purpose
-    errors = []
-    for backend in ("egl", "osmesa") if wanted == "egl" else (wanted, "egl", "osmesa"):
-        try:
-            if backend == "egl":
-                from mujoco.egl import GLContext
-            elif backend == "osmesa":
-                from mujoco.osmesa import GLContext  # type: ignore[no-redef]
-            else:
-                continue
-        except Exception as exc:  # noqa: BLE001 - report every backend's reason
-            errors.append(f"{backend}: {exc}")
-            continue
-        gl_context.GLContext = GLContext
-        return
-    raise RenderError("no headless OpenGL backend could be loaded for offscreen rendering ("
-                      + "; ".join(errors) + "); install EGL (libegl1) or OSMesa and set "
-                      "MUJOCO_GL=egl or MUJOCO_GL=osmesa")
-
-
 def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
     """A :class:`mujoco.Renderer`, or :class:`RenderError` saying why none can be made."""
-    _select_gl_backend()
     height = min(int(height), int(model.vis.global_.offheight))
     width = min(int(width), int(model.vis.global_.offwidth))
     try:
