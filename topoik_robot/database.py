@@ -522,14 +522,13 @@ def _default_cache_path(kind: str, char: Character, threshold: float | None) -> 
     h = hashlib.sha256()
     for part in (library.LIBRARY_VERSION, str(FORMAT_VERSION), repr(threshold), kind):
         h.update(part.encode())
-    for f in (char.path, scene_path(kind)):
-        h.update(Path(f).read_bytes())
-    for f in sorted(Path(scene_path(kind)).parent.glob("*.xml")):  # included object files
+    lib_src = Path(library.__file__).parent
+    inputs = [Path(char.path)]  # the character, the scene with its included files, and the
+    inputs += sorted(Path(scene_path(kind)).parent.glob("*.xml"))  # generator's own code
+    inputs += [lib_src / n for n in ("library.py", "keyframes.py", "mirror.py", "pose_ik.py")]
+    for f in inputs:
         h.update(f.name.encode())
         h.update(f.read_bytes())
-    lib_src = Path(library.__file__).parent
-    for name in ("library.py", "keyframes.py", "mirror.py", "pose_ik.py"):  # the generator
-        h.update((lib_src / name).read_bytes())
     return cache_dir() / f"default-{kind}-{h.hexdigest()[:16]}.npz"
 
 
