@@ -42,20 +42,21 @@ def _inside(m: mujoco.MjModel, d: mujoco.MjData, g: int, p: np.ndarray, tol: flo
     raise AssertionError("object geoms are boxes and capsules")
 
 
-@pytest.fixture(scope="module")
-def chair():
-    m = _model("chair")
+def _posed(kind: str) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    m = _model(kind)
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
     return m, d
+
+
+@pytest.fixture(scope="module")
+def chair():
+    return _posed("chair")
 
 
 @pytest.fixture(scope="module")
 def ladder():
-    m = _model("ladder")
-    d = mujoco.MjData(m)
-    mujoco.mj_kinematics(m, d)
-    return m, d
+    return _posed("ladder")
 
 
 def test_scenes_share_one_floor_and_the_humanoid():

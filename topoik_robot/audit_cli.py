@@ -119,7 +119,7 @@ def _demo(args: argparse.Namespace) -> int:
         print(f"topoik demo: {args.frames}-frame versions of the four audits of the paper's "
               f"section 7, on the embedded default databases; writing to {out}/",
               file=sys.stderr)
-    args.method, args.tolerance = "both", args.tolerance
+    args.method = "both"
     reports = _run_many(list_scenarios(), out, args, args.frames)
     _write_table(out, reports)
     elapsed = time.perf_counter() - start
