@@ -38,12 +38,12 @@ from ._atomic import save_npz
 from .audit import AuditReport, ContactAudit
 from .character import END_EFFECTORS
 from .errors import TopoIKError
-from .solver import KinematicIK, TopologyIK
+from .scenario import METHODS
+from .solver import SOLVERS, TopologyIK
 
 if TYPE_CHECKING:
     from .database import MotionDatabase
 
-METHODS = ("topology", "kinematic")
 HANDLE_PREFIX = "handle_"
 HANDLE_RADIUS = 0.045
 
@@ -251,8 +251,7 @@ class PostureEditor:
 
     def _solver(self, method: str) -> TopologyIK:
         if method not in self._solvers:
-            cls = TopologyIK if method == "topology" else KinematicIK
-            self._solvers[method] = cls(self.db, **self._solver_options)
+            self._solvers[method] = SOLVERS[method](self.db, **self._solver_options)
         return self._solvers[method]
 
     @property

@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .editor import METHODS
+from .scenario import METHODS
 
 SCENES = ("basic", "chair", "ladder")
 

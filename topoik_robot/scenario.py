@@ -65,7 +65,7 @@ from .audit import SCENES, AuditReport, ContactAudit, MotionAudit
 from .character import Character
 from .errors import ScenarioError, TopoIKError
 
-METHODS = ("topology", "kinematic")
+METHODS = ("topology", "kinematic")  # the keys of solver.SOLVERS, without importing it
 DATABASES = ("basic", "chair", "ladder")
 DEFAULT_TOLERANCE = 0.01
 
@@ -519,11 +519,11 @@ class ScenarioRun:
 
 
 def make_solver(method: str, db, settings: Mapping[str, Any]):
-    from .solver import KinematicIK, TopologyIK
+    from .solver import SOLVERS
 
     if method not in METHODS:
         raise ScenarioError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
-    cls = TopologyIK if method == "topology" else KinematicIK
+    cls = SOLVERS[method]
     kw = dict(settings)
     args = {k: kw.pop(k) for k in ("k", "latent_dim", "iterations") if k in kw}
     try:

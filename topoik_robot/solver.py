@@ -481,3 +481,7 @@ class KinematicIK(TopologyIK):
     joint-angle distance only and no topology term; everything else is shared."""
 
     use_topology = False
+
+
+#: The methods by name, as scenario files, the CLI and the editor spell them.
+SOLVERS: dict[str, type[TopologyIK]] = {"topology": TopologyIK, "kinematic": KinematicIK}
