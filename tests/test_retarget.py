@@ -163,3 +163,28 @@ def test_hand_relations_follow_source(character) -> None:
     assert np.median(errs[False]) > 0.04
     assert np.median(errs[True]) < 0.01
     assert np.percentile(errs[True], 90) < 0.5 * np.percentile(errs[False], 90)
+
+
+def test_hand_relations_never_pull_a_hand_into_the_body(character) -> None:
+    """CMU 143's skeleton puts its wrist joints at the hip-joint centres at rest (frame 0):
+    copying that relation would sink the hands 5-8 cm into the thighs. The relation step
+    only moves hands away from the hips/thighs/trunk, so those frames keep the copied
+    angles and each hand ends no nearer the body's segments than the angle copy put it."""
+    from topoik_robot.motions.retarget import RELATION_SEGMENTS, _closest_on_segments
+
+    sk, mo = _clip("143", "143_35")
+    names = character.body_names
+
+    def nearest(poses: np.ndarray, side: str) -> np.ndarray:
+        pts = character.points_batch(poses)
+        p = {n: pts[:, character.point_index(f"body:{n}")] for n in names}
+        a = np.stack([p[s] for _, s, _ in RELATION_SEGMENTS], 1)
+        b = np.stack([p[e] for _, _, e in RELATION_SEGMENTS], 1)
+        return _closest_on_segments(p[f"{side}hand"], a, b)[1].min(axis=1)
+
+    frames = list(range(0, 120, 10))
+    copied = retarget_amc(sk, mo, character, frames=frames, floor=False, hand_relations=False)
+    kept = retarget_amc(sk, mo, character, frames=frames, floor=False)
+    for side in "lr":
+        assert np.all(nearest(kept.poses, side) >= nearest(copied.poses, side) - 1e-9)
+    np.testing.assert_allclose(kept.poses[0], copied.poses[0], atol=1e-12)

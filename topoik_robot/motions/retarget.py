@@ -36,8 +36,8 @@ directions but not where a hand is relative to the body, and other proportions (
 with narrower hips and a shorter upper arm, e.g. CMU 131) put a hand resting on the hip
 inside the humanoid's thigh. After the copy, a few damped-least-squares steps on the
 humerus and radius hinges put each hand joint that is within 25 cm of the hips, a thigh or
-the trunk at the source's position relative to the nearest such segment
-(:func:`preserve_hand_relations`). Kinematic only: no collision geometry is consulted.
+the trunk at the source's position relative to the nearest such segment, where that
+moves the hand away from the body (:func:`preserve_hand_relations`). Kinematic only: no collision geometry is consulted.
 """
 
 from __future__ import annotations
@@ -434,9 +434,10 @@ def preserve_hand_relations(lay: _Layout, q: np.ndarray, src: dict[str, np.ndarr
 
     The angle copy keeps bone directions but not where a hand is relative to the body: on
     other proportions (hip width, upper-arm length) a hand resting on the hip ends up inside
-    the thigh. Damped least squares (``dq = J^T (J J^T + damping^2 I)^-1 e``), vectorized
-    over frames, hinge ranges kept each step; clavicles, wrists and hands keep the copied
-    angles, frames with hands far from the body (w = 0) are unchanged. Purely kinematic:
+    the thigh. Hands are only moved away from the body, never towards it. Damped least
+    squares (``dq = J^T (J J^T + damping^2 I)^-1 e``), vectorized over frames, hinge ranges
+    kept each step; clavicles, wrists and hands keep the copied angles, frames with hands
+    far from the body (w = 0) are unchanged. Purely kinematic:
     no collision geometry. ``q`` (T, nq) is modified in place and returned.
     """
     char = lay.character
@@ -456,8 +457,18 @@ def preserve_hand_relations(lay: _Layout, q: np.ndarray, src: dict[str, np.ndarr
             pos[n][i] = d.xpos[b]
         for s in "lr":
             rot[s][i] = d.xmat[ids[f"{s}clavicle"]].reshape(3, 3)
+    a_h = np.stack([pos[n] for _, n, _ in RELATION_SEGMENTS], 1)
+    b_h = np.stack([pos[n] for _, _, n in RELATION_SEGMENTS], 1)
     for s in "lr":
         target, w = hand_relation_targets(src, pos, s)
+        # Only ever away from the body: the relation undoes what other proportions do to a
+        # hand resting on the body (the humanoid's segment moved under it). A target nearer
+        # the segments than the copied hand would press the hand into the body; that comes
+        # from skeletons inconsistent there (CMU 143's wrist joints sit at its hip-joint
+        # centres at rest), so such frames keep the copied angles.
+        nearer = (np.min(_closest_on_segments(target, a_h, b_h)[1], axis=1)
+                  < np.min(_closest_on_segments(pos[f"{s}hand"], a_h, b_h)[1], axis=1))
+        w = np.where(nearer, 0.0, w)
         act = w > 0
         if not np.any(act):
             continue
