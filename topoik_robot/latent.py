@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 from scipy.spatial import cKDTree
 
 #: Databases at least this large are indexed with KD-trees.
@@ -94,11 +95,13 @@ class LatentSpace:
     @classmethod
     def from_samples(cls, samples: np.ndarray, neighbours: np.ndarray, dim: int) -> LatentSpace:
         """PCA of ``samples`` (K, nv) to at most ``dim`` axes; near-zero-variance axes dropped."""
-        mean = samples.mean(axis=0)
+        mean = samples.sum(axis=0) / samples.shape[0]  # = samples.mean(axis=0), less overhead
         centred = samples - mean
         # Eigen-decomposition of the K x K Gram matrix is cheaper than an SVD of K x nv.
         gram = centred @ centred.T
-        evals, evecs = np.linalg.eigh(gram)
+        evals, evecs, info = lapack.dsyevd(gram, overwrite_a=True)
+        if info != 0:
+            raise np.linalg.LinAlgError("PCA: the eigen-decomposition did not converge")
         evals, evecs = evals[::-1], evecs[:, ::-1]
         # Axes below 1e-6 of the largest singular value carry no usable variance; above
         # that, C^T V / s is orthonormal to rounding, so no re-orthonormalization is needed.

@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.linalg import lapack
 
 if TYPE_CHECKING:
     from .database import MotionDatabase
@@ -99,29 +100,36 @@ POSITION_UNIT = 0.002  # metres
 
 
 def topology_term(gli_jac: np.ndarray, gli: np.ndarray, gli_input: np.ndarray, w_t: float):
-    """Rows of E_t (eqs. 4-5): ``w_t (J_GLI dl + G - G_c) / GLI_UNIT -> 0``; (a, n), (a,)."""
-    k = w_t / GLI_UNIT
-    return k * gli_jac, -k * (gli - gli_input)
+    """E_t (eqs. 4-5): rows ``w_t (J_GLI dl + G - G_c) / GLI_UNIT -> 0``; J_GLI (a, u), G (a,).
+
+    Like every term, returned as its part of the normal equations, ``(A^T A (u, u),
+    A^T r (u,))`` for the rows ``A dl = r``: eq. 13 needs only M^T M and M^T b, and summing
+    per-term products is cheaper than stacking M.
+    """
+    k2 = (w_t / GLI_UNIT) ** 2
+    return k2 * (gli_jac.T @ gli_jac), -k2 * (gli_jac.T @ (gli - gli_input))
 
 
 def continuity_term(pos_jac: np.ndarray, pos: np.ndarray, pos_input: np.ndarray, w_m: float):
-    """Rows of E_m (eqs. 6-8): ``w_m (J_pos dl + p - p_c) / POSITION_UNIT -> 0``; (3m, n), (3m,)."""
-    k = w_m / POSITION_UNIT
-    return k * pos_jac, -k * (pos - pos_input).ravel()
+    """E_m (eqs. 6-8): rows ``w_m (J_pos dl + p - p_c) / POSITION_UNIT -> 0``; J_pos (3m, u).
+
+    Returns ``(A^T A (u, u), A^T r (u,))`` as :func:`topology_term`.
+    """
+    k2 = (w_m / POSITION_UNIT) ** 2
+    return k2 * (pos_jac.T @ pos_jac), -k2 * (pos_jac.T @ (pos - pos_input).ravel())
 
 
-def style_term(latent: np.ndarray, scale: np.ndarray, n_total: int, w_s: float):
-    """Rows of E_s (eq. 9): ``w_s A (l + dl) -> 0``, A = diag(1 / sigma) over the latent axes.
+def style_term(latent: np.ndarray, scale: np.ndarray, w_s: float):
+    """E_s (eq. 9): rows ``w_s A (l + dl) -> 0``, A = diag(1 / sigma) over the latent axes.
 
     The style term keeps the posture near the centre of the latent space, where the sample
     postures are, measured in the samples' standard deviations (sigma, per axis; A is the
-    paper's diagonal matrix). The global unknowns (root dx, dy, dyaw) carry no style.
+    paper's diagonal matrix). The global unknowns (root dx, dy, dyaw) carry no style. Its
+    normal-equation part is diagonal: returned as ``(diag(A^T A) (n,), A^T r (n,))`` over the
+    n latent unknowns.
     """
-    n = latent.size
-    inv = w_s / np.maximum(scale, 1e-3)
-    a = np.zeros((n, n_total))
-    a[:, :n] = np.diag(inv)
-    return a, -inv * latent
+    inv2 = (w_s / np.maximum(scale, 1e-3)) ** 2
+    return inv2, -inv2 * latent
 
 
 def positional_constraints(jac: np.ndarray, pos: np.ndarray, targets: np.ndarray):
@@ -129,7 +137,7 @@ def positional_constraints(jac: np.ndarray, pos: np.ndarray, targets: np.ndarray
     return jac.reshape(-1, jac.shape[-1]), (targets - pos).ravel()
 
 
-def joint_limit_constraints(space: LatentSpace, latent: np.ndarray, dl: np.ndarray,
+def joint_limit_constraints(space: LatentSpace, x: np.ndarray, dl: np.ndarray,
                             hinge_x: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                             n_total: int) -> tuple[np.ndarray, np.ndarray] | None:
     """Rows that hold each hinge the step ``dl`` would push past its range at the limit.
@@ -138,10 +146,10 @@ def joint_limit_constraints(space: LatentSpace, latent: np.ndarray, dl: np.ndarr
     clamping the result afterwards moves the constrained joints off their targets. An
     active-set round instead adds ``B_h dl = limit_h - x_h`` for the violating hinges and
     solves eq. 13 again. Returns (rows (v, n_total), values (v,)) or None when none is
-    violated.
+    violated. ``x`` (nv,) is the current posture vector, ``space.back_project(latent)``.
     """
     n = space.dim
-    x_now = space.back_project(latent)[hinge_x]
+    x_now = x[hinge_x]
     x_new = x_now + space.basis[hinge_x] @ dl[:n]
     over = (x_new > hi) | (x_new < lo)
     if not over.any():
@@ -151,41 +159,55 @@ def joint_limit_constraints(space: LatentSpace, latent: np.ndarray, dl: np.ndarr
     return rows, np.clip(x_new[over], lo[over], hi[over]) - x_now[over]
 
 
-def solve_kkt(m: np.ndarray, b: np.ndarray, h_mat: np.ndarray, h: np.ndarray,
+def solve_kkt(q: np.ndarray, g: np.ndarray, h_mat: np.ndarray, h: np.ndarray,
               ridge: float = 1e-9, damping: float = 1e-6) -> tuple[np.ndarray, int, bool]:
     """Minimize ||M dl - b||^2 subject to H dl = h: the KKT system of eq. 13.
 
-    Solved by its Schur complement: with Q = M^T M, ``S lambda = H Q^-1 M^T b - h`` and
-    ``dl = Q^-1 (M^T b - H^T lambda)``, the same solution as the full (n + c) system for a
-    fraction of the work. When S is singular (redundant, conflicting or unreachable
-    targets) it is damped, ``(S + damping * trace(S) / c * I) lambda = ...``: the step then
-    meets the constraints as closely as the energy allows (closest feasible posture)
-    instead of raising or returning NaN. Returns (dl, numerical rank of H, fallback used).
+    The energy is given by its normal equations, ``q`` = M^T M (u, u) and ``g`` = M^T b
+    (u,); H is (c, u). Solved by the Schur complement: with Q = M^T M + ridge I,
+    ``S lambda = H Q^-1 g - h``, S = H Q^-1 H^T, and ``dl = Q^-1 (g - H^T lambda)``, the
+    same solution as the full (u + c) system for a fraction of the work. Q and S are
+    symmetric positive definite in the usual case and are factored by Cholesky. When S is
+    singular (redundant, conflicting or unreachable targets) it is damped,
+    ``(S + damping * trace(S) / c * I) lambda = ...``: the step then meets the constraints
+    as closely as the energy allows (closest feasible posture) instead of raising or
+    returning NaN. Returns (dl, numerical rank of H, fallback used).
     """
-    n = m.shape[1]
-    q = m.T @ m
-    q.flat[:: n + 1] += ridge
-    mtb = m.T @ b
+    u = q.shape[0]
+    q = q.copy()  # the caller may solve again with more constraints (joint limits)
+    q.flat[:: u + 1] += ridge
     c = h_mat.shape[0]
-    if c == 0:
-        return np.linalg.solve(q, mtb), 0, False
-    sol = np.linalg.solve(q, np.column_stack([mtb, h_mat.T]))
+    sol = _solve_spd(q, np.concatenate((g[:, None], h_mat.T), axis=1))
     y0, y = sol[:, 0], sol[:, 1:]
-    schur = h_mat @ y
-    schur = 0.5 * (schur + schur.T)
+    if c == 0:
+        return y0, 0, False
+    schur = h_mat @ y  # symmetric up to rounding; Cholesky reads one triangle
     rhs = h_mat @ y0 - h
-    try:  # the usual case: H has full row rank, S is well conditioned
-        pivots = np.diag(np.linalg.cholesky(schur))
+    factor, info = lapack.dpotrf(schur)
+    if info == 0:  # the usual case: H has full row rank, S is well conditioned
+        pivots = factor.diagonal()
         if pivots.min() ** 2 >= 1e-6 * pivots.max() ** 2:
-            return y0 - y @ np.linalg.solve(schur, rhs), c, False
-    except np.linalg.LinAlgError:
-        pass
+            return y0 - y @ lapack.dpotrs(factor, rhs)[0], c, False
+    schur = 0.5 * (schur + schur.T)
     evals = np.linalg.eigvalsh(schur)
     top = max(float(evals[-1]), 1e-300)
     rank = int(np.sum(evals > 1e-8 * top))
     schur.flat[:: c + 1] += damping * float(np.trace(schur)) / c
     lam = np.linalg.solve(schur, rhs)
     return y0 - y @ lam, rank, True
+
+
+def _solve_spd(a: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``a^-1 rhs`` for a symmetric matrix a (n, n) and rhs (n, r): Cholesky when a is
+    positive definite, else LU (e.g. all weights zero).
+
+    LAPACK's potrf/potrs directly: for these small systems scipy's cho_factor/cho_solve
+    checks and numpy's LU cost more than the factorization itself.
+    """
+    factor, info = lapack.dpotrf(a)
+    if info != 0:
+        return np.linalg.solve(a, rhs)
+    return lapack.dpotrs(factor, rhs)[0]
 
 
 # ----------------------------------------------------------------------------- kinematics
@@ -208,7 +230,7 @@ class _Kinematics:
                 chain.add(b)
                 b = int(m.body_parentid[b])
             anc[p] = np.isin(dof_body, list(chain))
-        self.ancestor = anc.astype(float)
+        self.ancestor = anc.astype(float)[:, None, :]  # (P, 1, nv), broadcast over xyz
         self.hinge_jnt = np.array([j for j in range(1, m.njnt)], dtype=int)
         self.hinge_dof = m.jnt_dofadr[self.hinge_jnt].astype(int)
 
@@ -221,8 +243,9 @@ class _Kinematics:
         """d points / d qvel: (P, 3, nv), after :meth:`forward`.
 
         Rotational dof j with world axis a_j through anchor o_j moves point p (when its body
-        is an ancestor of p's) by ``a_j x (p - o_j) = a_j x p - a_j x o_j``: written as outer
-        products, all points and dofs in a few array operations.
+        is an ancestor of p's) by ``a_j x (p - o_j) = a_j x p - a_j x o_j``. The cross
+        product with p is linear in p, ``a_j x p = [a_j]x p``: with the skew matrices of all
+        axes laid out as one (3, 3 nv) matrix, all points and dofs are one product.
         """
         d = self.data
         nv = self.model.nv
@@ -234,19 +257,23 @@ class _Kinematics:
         anchors[3:6] = d.xpos[1]
         axes[self.hinge_dof] = d.xaxis[self.hinge_jnt]
         anchors[self.hinge_dof] = d.xanchor[self.hinge_jnt]
-        ao = np.empty((nv, 3))  # axes x anchors (np.cross is slow on small arrays)
-        ao[:, 0] = axes[:, 1] * anchors[:, 2] - axes[:, 2] * anchors[:, 1]
-        ao[:, 1] = axes[:, 2] * anchors[:, 0] - axes[:, 0] * anchors[:, 2]
-        ao[:, 2] = axes[:, 0] * anchors[:, 1] - axes[:, 1] * anchors[:, 0]
-        px, py, pz = points[:, 0:1], points[:, 1:2], points[:, 2:3]
-        ax, ay, az = axes[:, 0], axes[:, 1], axes[:, 2]
-        jac = np.empty((points.shape[0], 3, nv))
-        jac[:, 0, :] = ay * pz - az * py - ao[:, 0]
-        jac[:, 1, :] = az * px - ax * pz - ao[:, 1]
-        jac[:, 2, :] = ax * py - ay * px - ao[:, 2]
-        jac *= self.ancestor[:, None, :]
-        jac[:, :, 0:3] = np.eye(3)  # root translation, world frame
+        skew = (_SKEW @ axes.T).reshape(3, 3, nv)  # skew[e, c, j] = ([a_j]x)[c, e]
+        ao = np.einsum("ecj,je->cj", skew, anchors)  # (a_j x o_j)[c]
+        jac = (points @ skew.reshape(3, -1)).reshape(-1, 3, nv)
+        jac -= ao
+        jac *= self.ancestor
+        jac[:, :, 0:3] = _EYE3  # root translation, world frame
         return jac
+
+
+#: The skew (cross-product) matrix as a linear map of the axis: rows (e, c), columns d,
+#: ``_SKEW[3 e + c, d] = epsilon_{c d e}``, so ``(a x p)[c] = sum_e p[e] (_SKEW @ a)[3 e + c]``.
+_SKEW = np.zeros((9, 3))
+for _c, _d, _e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _SKEW[3 * _e + _c, _d] = 1.0
+    _SKEW[3 * _d + _c, _e] = -1.0
+del _c, _d, _e
+_EYE3 = np.eye(3)
 
 
 # ----------------------------------------------------------------------------- solvers
@@ -315,8 +342,8 @@ class TopologyIK:
         if self.use_topology:
             # One GLI evaluation per frame: values for the search (eqs. 2-3) and the vertex
             # derivative for the topology term's first-order model around the input.
-            gli_in, dgli_dv = self._gli_with_derivative(points_in)
             verts_in = points_in[self._curve_idx]
+            gli_in, dgli_dv = self._gli_with_derivative(points_in, verts_in)
         else:
             gli_in = None
 
@@ -334,38 +361,36 @@ class TopologyIK:
         for it in range(self.iterations):
             points = self._kin.forward(current)
             if tidx.size and it > 0:
-                err = np.linalg.norm(points[tidx] - tpos, axis=1)
-                if np.all(err < self.tolerance):  # "an optimal posture is found" (paper 6.3)
+                err = points[tidx] - tpos
+                # every |target - position| < tolerance: "an optimal posture is found" (6.3)
+                if np.einsum("ij,ij->i", err, err).max() < self.tolerance ** 2:
                     converged = True
                     break
             jac_l = self._latent_jacobian(points, space, x, frame, glob, n_global)
-            blocks_m, blocks_b = [], []
+            # normal equations Q dl = g of the weighted energy, summed term by term
+            q, g = continuity_term(jac_l.reshape(-1, unknowns), points, points_in, self.w_m)
             if self.use_topology and self.w_t > 0:
                 verts = points[self._curve_idx]
                 gli = gli_in + dgli_dv @ (verts - verts_in).ravel()
                 gli_jac = dgli_dv @ jac_l[self._curve_idx].reshape(-1, unknowns)
-                a, b = topology_term(gli_jac, gli, gli_in, self.w_t)
-                blocks_m.append(a)
-                blocks_b.append(b)
-            a, b = continuity_term(jac_l.reshape(-1, unknowns), points, points_in, self.w_m)
-            blocks_m.append(a)
-            blocks_b.append(b)
-            a, b = style_term(latent, space.scale, unknowns, self.w_s)
-            blocks_m.append(a)
-            blocks_b.append(b)
+                q_t, g_t = topology_term(gli_jac, gli, gli_in, self.w_t)
+                q += q_t
+                g += g_t
+            q_s, g_s = style_term(latent, space.scale, self.w_s)
+            q.flat[: n * (unknowns + 1): unknowns + 1] += q_s  # the latent diagonal
+            g[:n] += g_s
             h_mat, h = positional_constraints(jac_l[tidx], points[tidx], tpos)
-            m_all, b_all = np.vstack(blocks_m), np.concatenate(blocks_b)
-            dl, rank, fallback = solve_kkt(m_all, b_all, h_mat, h)
-            limit = joint_limit_constraints(space, latent, dl, self._hinge_x, self._hinge_lo,
+            dl, rank, fallback = solve_kkt(q, g, h_mat, h)
+            limit = joint_limit_constraints(space, x, dl, self._hinge_x, self._hinge_lo,
                                             self._hinge_hi, unknowns)
             if limit is not None:  # one active-set round: stop the hinges at their limits
-                dl, rank, fallback2 = solve_kkt(m_all, b_all, np.vstack([h_mat, limit[0]]),
+                dl, rank, fallback2 = solve_kkt(q, g, np.vstack([h_mat, limit[0]]),
                                                 np.concatenate([h, limit[1]]))
                 fallback = fallback or fallback2
             result.constraint_rank, result.fallback = rank, result.fallback or fallback
             dx = space.basis @ dl[:n]
-            size = float(np.sqrt(dx @ dx + dl[n:] @ dl[n:]))
-            if not np.isfinite(size):
+            size = math.sqrt(float(dx @ dx + dl[n:] @ dl[n:]))
+            if not math.isfinite(size):
                 result.notes.append("non-finite step discarded")
                 break
             if size > self.max_step:
@@ -382,8 +407,9 @@ class TopologyIK:
             result.iterations = it + 1
         if not converged:
             points = self._kin.forward(current)
-        result.residuals = {nm: float(np.linalg.norm(points[i] - t))
-                            for nm, i, t in zip(names, tidx, tpos, strict=True)}
+        err = points[tidx] - tpos
+        result.residuals = dict(zip(names, np.sqrt(np.einsum("ij,ij->i", err, err)).tolist(),
+                                    strict=True))
         gli_ref = gli_in[:10] if gli_in is not None else self.db.curves.gli_vector(points_in)
         result._gli_probe = (self.db.curves, points, gli_ref)
         result.time = time.perf_counter() - t0
@@ -410,7 +436,7 @@ class TopologyIK:
             if p.shape != (3,):
                 raise TargetError(
                     f"target {name!r} must be 3 numbers (x, y, z), got shape {p.shape}")
-            if not np.all(np.isfinite(p)):
+            if not np.isfinite(p).all():
                 raise TargetError(f"target {name!r} has a non-finite coordinate: {p.tolist()}")
             names.append(name)
             pos.append(p)
@@ -442,31 +468,37 @@ class TopologyIK:
         return LatentSpace.from_samples(self._vectors[idx], idx, self.latent_dim)
 
     def _latent_jacobian(self, points, space: LatentSpace, x, frame, glob, n_global) -> np.ndarray:
-        """d points / d (latent, global): (P, 3, n + n_global)."""
+        """d points / d (latent, global): (P, 3, n + n_global).
+
+        The chain qvel <- posture vector <- (latent, global) is one (nv, n + n_global)
+        matrix, so the point Jacobian is multiplied once: the posture-vector root position
+        is in the normalized frame (rotated by the heading), its rotation vector maps to
+        body angular velocity through J_r, and the global unknowns are the root's world dx,
+        dy (the world-frame translation dofs) and a turn about the vertical through the
+        root (body angular velocity ``R_root^T e_z``).
+        """
         jq = self._kin.jacobian(points)  # (P, 3, nv) w.r.t. qvel
         n_pts, nv = jq.shape[0], jq.shape[2]
-        flat = jq.reshape(-1, nv)  # one 2-D product beats P small batched ones
+        n = space.dim
         yaw = frame[2] + (glob[2] if n_global else 0.0)
         c, s = math.cos(yaw), math.sin(yaw)
-        # posture-vector root position is in the normalized frame; rotation via J_r
-        flat[:, 0:3] = flat[:, 0:3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        flat[:, 3:6] = flat[:, 3:6] @ right_jacobian(x[3:6])
-        jl = (flat @ space.basis).reshape(n_pts, 3, -1)  # (P, 3, n)
-        if not n_global:
-            return jl
-        root = points[0]
-        g = np.zeros((points.shape[0], 3, 3))
-        g[:, 0, 0] = 1.0
-        g[:, 1, 1] = 1.0
-        g[:, 0, 2] = -(points[:, 1] - root[1])  # e_z x (p - root)
-        g[:, 1, 2] = points[:, 0] - root[0]
-        return np.concatenate([jl, g], axis=2)
+        chain = np.empty((nv, n + n_global))
+        chain[:, :n] = space.basis
+        chain[0:3, :n] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ space.basis[0:3]
+        chain[3:6, :n] = right_jacobian(x[3:6]) @ space.basis[3:6]
+        if n_global:
+            chain[:, n:] = 0.0
+            chain[0, n] = chain[1, n + 1] = 1.0
+            chain[3:6, n + 2] = self._kin.data.xmat[1][6:9]  # third row of R_root
+        # one 2-D product beats P small batched ones
+        return (jq.reshape(-1, nv) @ chain).reshape(n_pts, 3, -1)
 
-    def _gli_with_derivative(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _gli_with_derivative(self, points: np.ndarray,
+                             verts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Topology values (a,) (body GLI, then interaction GLI in object scenes) and their
-        derivative w.r.t. the body-curve vertices, flattened: (a, 3 V)."""
-        body = self.db.curves.plan.value_and_jacobian(self.db.curves.vertices(points))
-        g, dg = body
+        derivative w.r.t. the body-curve vertices ``verts`` (V, 3) = points[curve indices],
+        flattened: (a, 3 V)."""
+        g, dg = self.db.curves.plan.value_and_jacobian(verts)
         if self._interaction is not None:
             inter = self._interaction.plan.value_and_jacobian(
                 self._interaction.all_vertices(points))
