@@ -464,6 +464,16 @@ class GLIPlan:
         return (vals.reshape(lead + (self.n_pairs,)),
                 jac.reshape(lead + (self.n_pairs, n_pts, 3)))
 
+    def pose_value_and_jacobian(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`value_and_jacobian` of one pose without validation, for per-frame callers
+        that guarantee ``points`` (P, 3) is float64, finite and holds every planned index
+        (e.g. forward kinematics of a validated pose). Values (n_pairs,), jac (n_pairs, P, 3).
+        """
+        if self.n_segment_pairs == 0:
+            return np.zeros(self.n_pairs), np.zeros((self.n_pairs,) + points.shape)
+        v, j = self._core(points[None], True)
+        return v[:, 0], j[..., 0]
+
 
 _PLAN_CACHE: dict[Any, GLIPlan] = {}
 

@@ -36,18 +36,18 @@ class NearestSearch:
 
     def query(self, x: np.ndarray, k: int) -> np.ndarray:
         """Indices (min(k, N),) of the nearest records, ordered by (distance, index)."""
-        n = len(self)
+        n = self.features.shape[0]
         k = min(k, n)
         if self._tree is not None:
             # One extra candidate lets ties at the boundary resolve by index, as brute force.
             dist, idx = self._tree.query(x, k=min(k + 1, n))
             dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
-            order = np.lexsort((idx, np.round(dist * dist, 10)))[:k]
+            order = np.lexsort((idx, (dist * dist).round(10)))[:k]
             return idx[order]
         d2 = self.sq_norms - 2.0 * (self.features @ x) + float(x @ x)
         part = np.argpartition(d2, k)[: k + 1] if k + 1 < n else np.arange(n)
         # squared distances order like distances; rounding lets exact ties fall to the index
-        order = np.lexsort((part, np.round(d2[part], 10)))[:k]
+        order = np.lexsort((part, d2[part].round(10)))[:k]
         return part[order]
 
 
@@ -60,10 +60,9 @@ def nearest_in_subset(features: np.ndarray, subset: np.ndarray, x: np.ndarray,
     f = features[subset]
     sq = sq_norms[subset] if sq_norms is not None else np.einsum("ij,ij->i", f, f)
     d2 = sq - 2.0 * (f @ x) + float(x @ x)
-    if k < subset.size:
-        part = np.argpartition(d2, k - 1)[:k]
-        d2, subset = d2[part], subset[part]
-    return subset[np.lexsort((subset, d2))][:k]
+    # one sort of the (small) subset: cheaper than partitioning first, and ties at the k-th
+    # place fall to the index too
+    return subset[np.lexsort((subset, d2))[:k]]
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,7 @@ if TYPE_CHECKING:
 
 from .curves import InteractionCurves
 from .errors import DatabaseError, TargetError
+from .gli import GLIPlan
 from .latent import LatentSpace, NearestSearch, nearest_in_subset
 from .posture import pose_to_vector, right_jacobian, vector_to_pose
 
@@ -99,24 +100,26 @@ GLI_UNIT = 0.01
 POSITION_UNIT = 0.002  # metres
 
 
-def topology_term(gli_jac: np.ndarray, gli: np.ndarray, gli_input: np.ndarray, w_t: float):
-    """E_t (eqs. 4-5): rows ``w_t (J_GLI dl + G - G_c) / GLI_UNIT -> 0``; J_GLI (a, u), G (a,).
+def topology_term(gli_rows: np.ndarray, w_t: float) -> np.ndarray:
+    """E_t (eqs. 4-5): rows ``w_t (J_GLI dl + G - G_c) / GLI_UNIT -> 0``.
 
-    Like every term, returned as its part of the normal equations, ``(A^T A (u, u),
-    A^T r (u,))`` for the rows ``A dl = r``: eq. 13 needs only M^T M and M^T b, and summing
-    per-term products is cheaper than stacking M.
+    ``gli_rows`` = [J_GLI | G - G_c], (a, u + 1). Like the continuity term, returned as the
+    Gram matrix of its weighted rows [A | c] (rows ``A dl + c -> 0``), (u + 1, u + 1):
+    ``[[A^T A, A^T c], [c^T A, c^T c]]``. Eq. 13 needs only M^T M and M^T b = -A^T c, and
+    one product gives both; summing the terms' matrices is cheaper than stacking M.
     """
-    k2 = (w_t / GLI_UNIT) ** 2
-    return k2 * (gli_jac.T @ gli_jac), -k2 * (gli_jac.T @ (gli - gli_input))
+    k = w_t / GLI_UNIT
+    return (k * k) * (gli_rows.T @ gli_rows)
 
 
-def continuity_term(pos_jac: np.ndarray, pos: np.ndarray, pos_input: np.ndarray, w_m: float):
-    """E_m (eqs. 6-8): rows ``w_m (J_pos dl + p - p_c) / POSITION_UNIT -> 0``; J_pos (3m, u).
+def continuity_term(pos_rows: np.ndarray, w_m: float) -> np.ndarray:
+    """E_m (eqs. 6-8): rows ``w_m (J_pos dl + p - p_c) / POSITION_UNIT -> 0``.
 
-    Returns ``(A^T A (u, u), A^T r (u,))`` as :func:`topology_term`.
+    ``pos_rows`` = [J_pos | p - p_c], (3m, u + 1), metres; returns the Gram matrix of the
+    weighted rows as :func:`topology_term`.
     """
-    k2 = (w_m / POSITION_UNIT) ** 2
-    return k2 * (pos_jac.T @ pos_jac), -k2 * (pos_jac.T @ (pos - pos_input).ravel())
+    k = w_m / POSITION_UNIT
+    return (k * k) * (pos_rows.T @ pos_rows)
 
 
 def style_term(latent: np.ndarray, scale: np.ndarray, w_s: float):
@@ -317,6 +320,9 @@ class TopologyIK:
         self._vectors = pose_to_vector(db.poses)
         self._interaction: InteractionCurves | None = db.interaction
         self._curve_idx = db.curves.point_indices
+        # The body-curve GLI plan over the character points themselves (curve vertex i is
+        # point _curve_idx[i]): values as db.curves.plan, derivative w.r.t. all points.
+        self._gli_plan = GLIPlan([self._curve_idx[c].tolist() for c in db.curves.curves])
         # hinge positions in the posture vector (root 6, then qpos[7:]) and their ranges
         self._hinge_x = self.character.hinge_qpos - 1
         self._hinge_lo, self._hinge_hi = self.character.ranges[:, 0], self.character.ranges[:, 1]
@@ -342,8 +348,7 @@ class TopologyIK:
         if self.use_topology:
             # One GLI evaluation per frame: values for the search (eqs. 2-3) and the vertex
             # derivative for the topology term's first-order model around the input.
-            verts_in = points_in[self._curve_idx]
-            gli_in, dgli_dv = self._gli_with_derivative(points_in, verts_in)
+            gli_in, dgli_dp = self._gli_with_derivative(points_in)
         else:
             gli_in = None
 
@@ -367,17 +372,17 @@ class TopologyIK:
                     converged = True
                     break
             jac_l = self._latent_jacobian(points, space, x, frame, glob, n_global)
-            # normal equations Q dl = g of the weighted energy, summed term by term
-            q, g = continuity_term(jac_l.reshape(-1, unknowns), points, points_in, self.w_m)
+            # The energy's normal equations Q dl = g, summed term by term: [J_pos | p - p_c]
+            # gives the continuity rows and, through the GLI derivative, the topology rows
+            # (G - G_c to first order in the point motion).
+            pos_rows = np.concatenate((jac_l.reshape(-1, unknowns),
+                                       (points - points_in).reshape(-1, 1)), axis=1)
+            gram = continuity_term(pos_rows, self.w_m)
             if self.use_topology and self.w_t > 0:
-                verts = points[self._curve_idx]
-                gli = gli_in + dgli_dv @ (verts - verts_in).ravel()
-                gli_jac = dgli_dv @ jac_l[self._curve_idx].reshape(-1, unknowns)
-                q_t, g_t = topology_term(gli_jac, gli, gli_in, self.w_t)
-                q += q_t
-                g += g_t
+                gram += topology_term(dgli_dp @ pos_rows, self.w_t)
             q_s, g_s = style_term(latent, space.scale, self.w_s)
-            q.flat[: n * (unknowns + 1): unknowns + 1] += q_s  # the latent diagonal
+            gram.flat[: n * (unknowns + 2): unknowns + 2] += q_s  # the latent diagonal
+            q, g = gram[:unknowns, :unknowns], -gram[:unknowns, unknowns]
             g[:n] += g_s
             h_mat, h = positional_constraints(jac_l[tidx], points[tidx], tpos)
             dl, rank, fallback = solve_kkt(q, g, h_mat, h)
@@ -493,18 +498,18 @@ class TopologyIK:
         # one 2-D product beats P small batched ones
         return (jq.reshape(-1, nv) @ chain).reshape(n_pts, 3, -1)
 
-    def _gli_with_derivative(self, points: np.ndarray,
-                             verts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _gli_with_derivative(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Topology values (a,) (body GLI, then interaction GLI in object scenes) and their
-        derivative w.r.t. the body-curve vertices ``verts`` (V, 3) = points[curve indices],
-        flattened: (a, 3 V)."""
-        g, dg = self.db.curves.plan.value_and_jacobian(verts)
+        derivative w.r.t. the points (P, 3), flattened: (a, 3 P)."""
+        g, dg = self._gli_plan.pose_value_and_jacobian(points)  # (a,), (a, P, 3)
         if self._interaction is not None:
             inter = self._interaction.plan.value_and_jacobian(
                 self._interaction.all_vertices(points))
-            nvb = self._curve_idx.size
+            dg_inter = np.zeros((inter[0].size,) + points.shape)
+            # the object vertices are static: only the body vertices (first) move
+            np.add.at(dg_inter, (slice(None), self._curve_idx), inter[1][:, :self._curve_idx.size])
             g = np.concatenate([g, inter[0]])
-            dg = np.concatenate([dg, inter[1][:, :nvb]], axis=0)
+            dg = np.concatenate([dg, dg_inter], axis=0)
         return g, dg.reshape(dg.shape[0], -1)
 
 
