@@ -376,6 +376,29 @@ def test_batch_equals_per_pose():
     np.testing.assert_allclose(gli_vector(grid, BODY_CURVES), v2, atol=1e-15)
 
 
+def test_pose_value_and_jacobian_equals_checked_call():
+    """The unchecked one-pose entry point (for the solver's per-frame call) gives the same
+    numbers as value_and_jacobian, also for a plan over a larger points array."""
+    rng = np.random.default_rng(12)
+    pts = humanoid_points(rng)
+    plan = GLIPlan(BODY_CURVES)
+    v, j = plan.pose_value_and_jacobian(pts)
+    v_ref, j_ref = plan.value_and_jacobian(pts)
+    np.testing.assert_array_equal(v, v_ref)
+    np.testing.assert_array_equal(j, j_ref)
+    # the same curves over shuffled points with extras: same values, jac on those points
+    perm = rng.permutation(40)
+    big = rng.normal(size=(40, 3))
+    big[perm[:27]] = pts
+    remapped = GLIPlan([[int(perm[i]) for i in c] for c in BODY_CURVES])
+    v2, j2 = remapped.pose_value_and_jacobian(big)
+    np.testing.assert_array_equal(v2, v_ref)
+    np.testing.assert_array_equal(j2[:, perm[:27]], j_ref)
+    assert not np.delete(j2, perm[:27], axis=1).any()
+    empty = GLIPlan([[0, 1], [1, 2]])  # the only segment pair shares a point
+    assert empty.pose_value_and_jacobian(pts)[1].shape == (1, 27, 3)
+
+
 def test_gli_broadcasts_batches():
     rng = np.random.default_rng(11)
     a = rng.normal(size=(4, 5, 3))
