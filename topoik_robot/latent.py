@@ -60,9 +60,10 @@ def nearest_in_subset(features: np.ndarray, subset: np.ndarray, x: np.ndarray,
     f = features[subset]
     sq = sq_norms[subset] if sq_norms is not None else np.einsum("ij,ij->i", f, f)
     d2 = sq - 2.0 * (f @ x) + float(x @ x)
-    # one sort of the (small) subset: cheaper than partitioning first, and ties at the k-th
-    # place fall to the index too
-    return subset[np.lexsort((subset, d2))[:k]]
+    if k < subset.size:
+        part = np.argpartition(d2, k - 1)[:k]
+        d2, subset = d2[part], subset[part]
+    return subset[np.lexsort((subset, d2))][:k]
 
 
 @dataclass(frozen=True)
