@@ -128,8 +128,8 @@ def style_term(latent: np.ndarray, scale: np.ndarray, w_s: float):
     The style term keeps the posture near the centre of the latent space, where the sample
     postures are, measured in the samples' standard deviations (sigma, per axis; A is the
     paper's diagonal matrix). The global unknowns (root dx, dy, dyaw) carry no style. Its
-    normal-equation part is diagonal: returned as ``(diag(A^T A) (n,), A^T r (n,))`` over the
-    n latent unknowns.
+    part of the normal equations is diagonal: returned as ``diag(A^T A)`` (n,) and its part
+    of M^T b, ``-A^T A l`` (n,), over the n latent unknowns.
     """
     inv2 = (w_s / np.maximum(scale, 1e-3)) ** 2
     return inv2, -inv2 * latent
@@ -346,7 +346,7 @@ class TopologyIK:
         x_in = pose_to_vector(self._unplace(pose, frame))
         points_in = self._kin.forward(pose)
         if self.use_topology:
-            # One GLI evaluation per frame: values for the search (eqs. 2-3) and the vertex
+            # One GLI evaluation per frame: values for the search (eqs. 2-3) and the point
             # derivative for the topology term's first-order model around the input.
             gli_in, dgli_dp = self._gli_with_derivative(points_in)
         else:
