@@ -65,6 +65,18 @@ def test_deterministic(db, character):
     np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize("cls", [TopologyIK, KinematicIK])
+def test_gli_change_is_the_body_gli_change_of_the_step(db, character, cls):
+    pose = db.poses[7]
+    ik = cls(db)
+    out = ik.step(pose, _targets(character, db.poses[60]))
+    expected = np.max(np.abs(db.curves.gli_vector(character.points(out))
+                             - db.curves.gli_vector(character.points(pose))))
+    assert expected > 1e-4  # the step changed the topology measurably
+    assert ik.last_result.gli_change == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    assert ik.last_result.gli_change == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
 def test_baseline_differs_only_by_neighbours_and_topology_term(db, character):
     """TopologyIK without the topology term and with the whole database as the GLI subset
     chooses the same neighbours as CH05, and then must give the very same posture."""

@@ -78,9 +78,12 @@ class StepResult:
 
     @property
     def gli_change(self) -> float:
-        """max |G_new - G_input| over the 10 body-curve pairs (computed on first access)."""
+        """max |G_new - G_input| over the 10 body-curve pairs (computed on first access:
+        a diagnostic that no step needs, so neither solver pays for it per frame)."""
         if self._gli_probe is not None:
             curves, points, gli_in = self._gli_probe
+            if gli_in.ndim == 2:  # the input's points: its GLI was not needed by the step
+                gli_in = curves.gli_vector(gli_in)
             self._gli_change = float(np.max(np.abs(curves.gli_vector(points) - gli_in)))
             self._gli_probe = None
         return self._gli_change
@@ -415,8 +418,9 @@ class TopologyIK:
         err = points[tidx] - tpos
         result.residuals = dict(zip(names, np.sqrt(np.einsum("ij,ij->i", err, err)).tolist(),
                                     strict=True))
-        gli_ref = gli_in[:10] if gli_in is not None else self.db.curves.gli_vector(points_in)
-        result._gli_probe = (self.db.curves, points, gli_ref)
+        # gli_change is computed when read; CH05 keeps the input's points, not its GLI
+        result._gli_probe = (self.db.curves, points,
+                             gli_in[:10] if gli_in is not None else points_in)
         result.time = time.perf_counter() - t0
         self.last_result = result
         return current
