@@ -20,9 +20,9 @@
     <default class="body"/>
   </default>
   <worldbody>
-    <body name="root" pos="0 0 0.9873">
+    <body name="root" pos="0 0 0.9728">
       <freejoint name="root"/>
-      <geom name="root_pelvis" type="ellipsoid" pos="0.01 0 -0.045" size="0.1 0.135 0.075"/>
+      <geom name="root_pelvis" type="ellipsoid" pos="0.01 0 -0.045" size="0.1 0.135 0.075"/> <!-- half breadth 135 mm = 93% of real 145 mm -->
       <body name="lhipjoint" pos="0 0 0">
         <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
         <body name="lfemur" pos="0.0439 0.0899 -0.1019">
@@ -37,7 +37,8 @@
             <body name="lfoot" pos="0 0.1509 -0.4146">
               <joint name="lfoot_rz" axis="0 -0.342 0.9397" range="-80 50"/>
               <joint name="lfoot_rx" axis="0 0.9397 0.342" range="-60 100"/>
-              <geom name="lfoot_foot" type="box" size="0.036 0.024" fromto="-0.055 0 -0.033 0.1198 0.0096 -0.041"/>
+              <geom name="lfoot_heel" type="box" pos="-0.02 0.0019 -0.0346" xyaxes="0.9975 0.0546 -0.0456 -0.0547 0.9985 0" size="0.0351 0.025 0.024"/>
+              <geom name="lfoot_foot" type="box" pos="0.0674 0.0067 -0.0386" xyaxes="0.9975 0.0546 -0.0456 -0.0547 0.9985 0" size="0.0526 0.036 0.024"/>
               <site name="lfoot" pos="0.1198 0.0096 -0.0263"/>
               <body name="ltoes" pos="0.1198 0.0096 -0.0263">
                 <joint name="ltoes_rx" axis="0 0.9397 0.342" range="-100 65"/>
@@ -62,7 +63,8 @@
             <body name="rfoot" pos="0 -0.1503 -0.4129">
               <joint name="rfoot_rz" axis="0 0.342 0.9397" range="-60 80"/>
               <joint name="rfoot_rx" axis="0 0.9397 -0.342" range="-65 100"/>
-              <geom name="rfoot_foot" type="box" size="0.036 0.024" fromto="-0.055 0 -0.033 0.1216 -0.0124 -0.041"/>
+              <geom name="rfoot_heel" type="box" pos="-0.0197 -0.0025 -0.0346" xyaxes="0.9965 -0.07 -0.0451 0.07 0.9975 0" size="0.0354 0.025 0.024"/>
+              <geom name="rfoot_foot" type="box" pos="0.0686 -0.0087 -0.0386" xyaxes="0.9965 -0.07 -0.0451 0.07 0.9975 0" size="0.0532 0.036 0.024"/>
               <site name="rfoot" pos="0.1216 -0.0124 -0.0341"/>
               <body name="rtoes" pos="0.1216 -0.0124 -0.0341">
                 <joint name="rtoes_rx" axis="0 0.9397 -0.342" range="-100 70"/>
@@ -77,17 +79,17 @@
         <joint name="lowerback_rz" axis="1 0 0" range="-40 40"/>
         <joint name="lowerback_ry" axis="0 0 1" range="-40 40"/>
         <joint name="lowerback_rx" axis="0 1 0" range="-30 60"/>
-        <geom name="lowerback_abdomen" type="ellipsoid" pos="-0.0064 0 0.0653" size="0.106 0.1375 0.091"/>
+        <geom name="lowerback_abdomen" type="ellipsoid" pos="-0.0064 0 0.0653" size="0.106 0.1375 0.091"/> <!-- half depth 106 mm = 85% of real 124 mm; half breadth 138 mm = 85% of real 161 mm -->
         <body name="upperback" pos="-0.0116 0 0.1188">
           <joint name="upperback_rz" axis="1 0 0" range="-40 40"/>
           <joint name="upperback_ry" axis="0 0 1" range="-40 40"/>
           <joint name="upperback_rx" axis="0 1 0" range="-30 55"/>
-          <geom name="upperback_lower_chest" type="ellipsoid" pos="0.0041 0.0005 0.0597" size="0.11 0.136 0.084"/>
+          <geom name="upperback_lower_chest" type="ellipsoid" pos="0.0041 0.0005 0.0597" size="0.11 0.136 0.084"/> <!-- half depth 110 mm = 86% of real 128 mm; half breadth 136 mm = 82% of real 166 mm -->
           <body name="thorax" pos="-0.0019 0.0011 0.1194">
             <joint name="thorax_rz" axis="1 0 0" range="-40 40"/>
             <joint name="thorax_ry" axis="0 0 1" range="-40 40"/>
             <joint name="thorax_rx" axis="0 1 0" range="-30 55"/>
-            <geom name="thorax_upper_chest" type="ellipsoid" pos="0.0017 0.0005 0.0544" size="0.109 0.141 0.098"/>
+            <geom name="thorax_upper_chest" type="ellipsoid" pos="0.0017 0.0005 0.0544" size="0.109 0.141 0.098"/> <!-- half depth 109 mm = 85% of real 128 mm; half breadth 141 mm = 85% of real 166 mm -->
             <body name="lowerneck" pos="0.0037 0.001 0.121">
               <joint name="lowerneck_rz" axis="1 0 0" range="-45 40"/>
               <joint name="lowerneck_ry" axis="0 0 1" range="-40 40"/>

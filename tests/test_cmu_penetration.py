@@ -42,11 +42,11 @@ def _free_rate(audit_all) -> float:
 
 
 def test_cmu_self_penetration_rate_does_not_regress(audit_all) -> None:
-    # Measured 93.2 % (Dec 2026); the geometry and retargeting must not fall behind it.
-    assert _free_rate(audit_all) >= 0.93
+    # Measured 93.7 % (Dec 2026); the geometry and retargeting must not fall behind it.
+    assert _free_rate(audit_all) >= 0.935
 
 
-@pytest.mark.xfail(strict=True, reason="target 98 %, measured 93.2 %: the remaining overlaps "
+@pytest.mark.xfail(strict=True, reason="target 98 %, measured 93.7 %: the remaining overlaps "
                    "(feet crossing, hands on hips/thighs, upper arm on chest) are in the "
                    "source data at these body proportions; see README")
 def test_cmu_self_penetration_rate_meets_target(audit_all) -> None:

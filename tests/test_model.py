@@ -31,6 +31,36 @@ def test_capsule_radii_within_70_to_100_percent_of_real(character):
     assert seen >= 12
 
 
+def test_torso_ellipsoids_within_70_to_100_percent_of_real(character):
+    b = _builder()
+    m = character.model
+    for name, (depth, breadth) in b.TORSO_REAL.items():
+        body = "root" if name == "pelvis" else next(
+            k for k, v in {"lowerback": "abdomen", "upperback": "lower_chest",
+                           "thorax": "upper_chest"}.items() if v == name)
+        size = m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{body}_{name}")]
+        for k, real in ((0, depth), (1, breadth)):
+            if real is not None:
+                assert 0.7 * real <= size[k] <= 1.0 * real, (name, k, size[k], real)
+
+
+def test_foot_boxes_keep_breadth_across_and_height_up(character):
+    """Each foot is a heel box and a forefoot box with the documented breadth across the
+    foot and height up from the sole (MuJoCo's fromto for a box would give both the first
+    size: a 72 mm tall foot)."""
+    b = _builder()
+    m = character.model
+    for side in "lr":
+        for geom, (breadth, height) in ((f"{side}foot_heel", b.HEEL), (f"{side}foot_foot", b.FOOT)):
+            g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, geom)
+            assert g >= 0, geom
+            np.testing.assert_allclose(m.geom_size[g, 1:], (breadth, height), atol=1e-4)
+            rot = np.empty(9)
+            mujoco.mju_quat2Mat(rot, m.geom_quat[g])  # in the foot's (world-aligned) frame
+            rot = rot.reshape(3, 3)
+            assert abs(rot[2, 1]) < 1e-3 and rot[2, 2] > 0.99, (geom, rot)  # y across, z up
+
+
 def test_model_file_documents_its_radii():
     text = (REPO / "models" / "humanoid.xml").read_text()
     ratios = [int(x) for x in re.findall(r"= (\d+)% of real", text)]

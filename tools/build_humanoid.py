@@ -93,13 +93,13 @@ CAPSULE_SPAN = {
 # 272 x 220 mm, 82 % / 86 % of chest breadth / depth. Pelvis: an ellipsoid 270 wide,
 # 200 deep, 150 high (inside the former 240 x 200 x 150 box's depth and height): hip
 # breadth 360 mm is at the greater trochanters, which the thigh capsules cover; the
-# bi-iliac breadth with its soft tissue is about 280-300 mm. The body's cross-section at
-# the hips is rounded at the front (anterior iliac spines, groin), not a box corner: a
-# box put a hand resting at the front of the hip 2-4 cm inside the pelvis.
+# bi-iliac breadth with its soft tissue is about 280-300 mm (93 % of 290). The body's
+# cross-section at the hips is rounded at the front (anterior iliac spines, groin), not a
+# box corner: a box put a hand resting at the front of the hip 2-4 cm inside the pelvis.
 # Hand: breadth 89, thickness ~30, length 193 mm open, palm (wrist crease to knuckles)
 # ~110 mm; the palm box spans 100 mm from the wrist (palm and the proximal finger
 # phalanges: a relaxed or closed hand curls its fingers), 80 mm broad (90 %), 22 mm
-# thick (73 %). Foot length 270, breadth 102 mm (box 72 mm, toes 66 mm). Head
+# thick (73 %). Foot length 270, breadth 102 mm (forefoot box 72 mm, toes 66 mm). Head
 # circumference 574 mm (r 91 mm).
 BOX = {  # name -> (fraction along bone, offset (3,), half sizes / semi-axes (3,))
     "pelvis": (0.0, (0.01, 0.0, -0.045), (0.1, 0.135, 0.075)),  # ellipsoid semi-axes
@@ -108,10 +108,27 @@ BOX = {  # name -> (fraction along bone, offset (3,), half sizes / semi-axes (3,
     "upper_chest": (0.45, (0.0, 0.0, 0.0), (0.109, 0.141, 0.098)),
     "toes": (0.45, (0.0, 0.0, 0.012), (0.035, 0.033, 0.011)),
 }
+#: Real half depth / half breadth (m) each torso ellipsoid is compared with (ANSUR II).
+TORSO_REAL = {"pelvis": (None, 0.145), "abdomen": (0.124, 0.161),
+              "lower_chest": (0.128, 0.166), "upper_chest": (0.128, 0.166)}
 TORSO_SHAPE = "ellipsoid"  # "box" or "ellipsoid" (semi-axes = the BOX half sizes)
 PALM = (0.055, (0.04, 0.05, 0.011))  # centre along the hand direction (m), half sizes
-FOOT = (0.036, 0.024)  # half breadth, half height of the foot box (heel to ball)
+FOOT = (0.036, 0.024)  # half breadth, half height of the forefoot box (to the ball)
+# The rear foot is narrower than the ball: heel breadth about 69 mm (ANSUR male mean),
+# box 50 mm (72 %); it runs from the heel to HEEL_SPAN of the way to the ball.
+HEEL = (0.025, 0.024)
+HEEL_SPAN = 0.4
 HEAD_RADIUS = 0.085
+
+
+def _torso_ratios(name: str) -> str:
+    """Model comment: a torso ellipsoid's semi-axes as percentages of the real ones."""
+    half = BOX[name][2]
+    parts = [f"{label} {half[k] * 1000:.0f} mm = {100 * half[k] / real:.0f}% of real "
+             f"{real * 1000:.0f} mm" for k, label, real in
+             ((0, "half depth", TORSO_REAL[name][0]), (1, "half breadth", TORSO_REAL[name][1]))
+             if real is not None]
+    return "; ".join(parts)
 
 
 def mean_skeleton(asf_dir: Path) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
@@ -170,10 +187,16 @@ def build(asf_dir: Path) -> str:
     def box(body: str, name: str, pos, half, axis_along=None) -> None:
         if axis_along is None:
             add(f'<geom name="{body}_{name}" type="box" pos="{fmt(pos)}" size="{fmt(half)}"/>')
-        else:
-            a, b = axis_along
-            add(f'<geom name="{body}_{name}" type="box" size="{fmt(half[:2])}" '
-                f'fromto="{fmt(a)} {fmt(b)}"/>')
+            return
+        # A box from a to b, breadth half[0] across (horizontal), height half[1]. Not
+        # MuJoCo's fromto: for a box that takes size[0] for both cross-section half sizes.
+        a, b = (np.asarray(p, dtype=float) for p in axis_along)
+        x = (b - a) / np.linalg.norm(b - a)
+        y = np.cross([0.0, 0.0, 1.0], x)
+        y /= np.linalg.norm(y)
+        length = 0.5 * np.linalg.norm(b - a)
+        add(f'<geom name="{body}_{name}" type="box" pos="{fmt(0.5 * (a + b))}" '
+            f'xyaxes="{fmt(x)} {fmt(y)}" size="{fmt([length, half[0], half[1]])}"/>')
 
     def seg(body: str, segment: str, name: str, offset=None) -> None:
         """Capsule ``segment`` of CAPSULE/CAPSULE_SPAN on ``body``, geom ``<body>_<name>``."""
@@ -185,7 +208,7 @@ def build(asf_dir: Path) -> str:
         frac, off, half = BOX[name]
         if TORSO_SHAPE == "ellipsoid":
             add(f'<geom name="{body}_{name}" type="ellipsoid" pos="{fmt(frac * v + np.array(off))}" '
-                f'size="{fmt(half)}"/>')
+                f'size="{fmt(half)}"/> <!-- {_torso_ratios(name)} -->')
         else:
             box(body, name, frac * v + np.array(off), np.array(half))
 
@@ -202,7 +225,10 @@ def build(asf_dir: Path) -> str:
             sole = -ankle_height + 0.012
             heel = np.array([-0.055, 0.0, sole + 0.03])
             ball = np.array([v[0], v[1], sole + 0.022])
-            box(body, "foot", None, np.array(FOOT), axis_along=(heel, ball))
+            # Two boxes: the heel and the narrower rear foot, then the forefoot up to the ball.
+            mid = heel + HEEL_SPAN * (ball - heel)
+            box(body, "heel", None, np.array(HEEL), axis_along=(heel, mid))
+            box(body, "foot", None, np.array(FOOT), axis_along=(mid, ball))
         elif body.endswith("toes"):
             sole = -ankle_height + 0.012 - vec[f"{side}foot"][2]
             frac, off, half = BOX["toes"]
@@ -309,7 +335,7 @@ def build(asf_dir: Path) -> str:
         f'    <body name="root" pos="0 0 {root_z:.4f}">',
         '      <freejoint name="root"/>',
         f'      <geom name="root_pelvis" type="ellipsoid" pos="{fmt(BOX["pelvis"][1])}" '
-        f'size="{fmt(BOX["pelvis"][2])}"/>',
+        f'size="{fmt(BOX["pelvis"][2])}"/> <!-- {_torso_ratios("pelvis")} -->',
     ]
     for c in children["root"]:
         start = len(out)
