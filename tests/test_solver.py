@@ -164,3 +164,24 @@ def test_kkt_without_positive_definite_energy_matches_the_full_system():
     ref = np.linalg.solve(full, np.concatenate([g, h]))[:5]
     assert rank == 2 and not fallback
     np.testing.assert_allclose(dl, ref, atol=1e-10)
+
+
+def test_object_scene_topology_values_and_derivative(character):
+    """In an object scene the topology values are the body GLI then the character-object
+    GLI (eq. 3), in the database's order, and their derivative w.r.t. the character's
+    points is exact (central differences)."""
+    db = MotionDatabase.default("chair")
+    ik = TopologyIK(db)
+    pose = db.poses[len(db) // 2]
+    points = character.points(pose)
+    g, dg = ik._gli_with_derivative(points)
+    np.testing.assert_allclose(g, np.concatenate([db.curves.gli_vector(points),
+                                                  db.interaction.gli_vector(points)]),
+                               atol=1e-12)
+    rng = np.random.default_rng(3)
+    direction = rng.normal(size=points.shape)
+    h = 1e-6
+    plus = ik._gli_with_derivative(points + h * direction)[0]
+    minus = ik._gli_with_derivative(points - h * direction)[0]
+    np.testing.assert_allclose(dg @ direction.ravel(), (plus - minus) / (2 * h), atol=1e-6)
+    assert np.abs(dg[10:] @ direction.ravel()).max() > 1e-3  # the object part moves too

@@ -107,7 +107,7 @@ def main() -> int:
         print(f"  {tried:3d}: {sources[db.record_source[rec]]} frame {db.record_frame[rec]}: "
               + ", ".join(f"{m} {f}f {v}" for (m, f), v in pen.items()), flush=True)
     found.sort(key=lambda c: (c[0], c[1]))
-    for topo, neg, rec, keys, pen in found[:args.show]:
+    for topo, neg, rec, keys, _ in found[:args.show]:
         print(f"\n# topology {topo} penetrating frames, CH05 {-neg} at {base.frames} frames")
         print(f'start = {{ source = "{sources[db.record_source[rec]]}", '
               f"frame = {int(db.record_frame[rec])} }}")

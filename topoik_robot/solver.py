@@ -50,7 +50,6 @@ from scipy.linalg import lapack
 if TYPE_CHECKING:
     from .database import MotionDatabase
 
-from .curves import InteractionCurves
 from .errors import DatabaseError, TargetError
 from .gli import GLIPlan
 from .latent import LatentSpace, NearestSearch, nearest_in_subset
@@ -321,11 +320,24 @@ class TopologyIK:
         self.normalized = db.scene == "basic"
         self._kin = _Kinematics(db)
         self._vectors = pose_to_vector(db.poses)
-        self._interaction: InteractionCurves | None = db.interaction
-        self._curve_idx = db.curves.point_indices
+        curve_idx = db.curves.point_indices
         # The body-curve GLI plan over the character points themselves (curve vertex i is
-        # point _curve_idx[i]): values as db.curves.plan, derivative w.r.t. all points.
-        self._gli_plan = GLIPlan([self._curve_idx[c].tolist() for c in db.curves.curves])
+        # point curve_idx[i]): values as db.curves.plan, derivative w.r.t. all points.
+        body = [curve_idx[c].tolist() for c in db.curves.curves]
+        self._gli_plan = GLIPlan(body)
+        # Object scenes: the character-object plan (eq. 3) over the character points
+        # followed by the static object vertices, kept in one buffer whose first rows are
+        # refreshed per frame; values in db.interaction's order.
+        self._interaction_plan: GLIPlan | None = None
+        if db.interaction is not None:
+            n_pts = self._kin.forward(self.character.default_pose()).shape[0]
+            objects, start = [], n_pts
+            for v in db.interaction.object_vertices:
+                objects.append(list(range(start, start + len(v))))
+                start += len(v)
+            self._interaction_plan = GLIPlan(body, objects)
+            self._interaction_points = np.concatenate(
+                [np.zeros((n_pts, 3)), *db.interaction.object_vertices])
         # hinge positions in the posture vector (root 6, then qpos[7:]) and their ranges
         self._hinge_x = self.character.hinge_qpos - 1
         self._hinge_lo, self._hinge_hi = self.character.ranges[:, 0], self.character.ranges[:, 1]
@@ -506,14 +518,13 @@ class TopologyIK:
         """Topology values (a,) (body GLI, then interaction GLI in object scenes) and their
         derivative w.r.t. the points (P, 3), flattened: (a, 3 P)."""
         g, dg = self._gli_plan.pose_value_and_jacobian(points)  # (a,), (a, P, 3)
-        if self._interaction is not None:
-            inter = self._interaction.plan.value_and_jacobian(
-                self._interaction.all_vertices(points))
-            dg_inter = np.zeros((inter[0].size,) + points.shape)
-            # the object vertices are static: only the body vertices (first) move
-            np.add.at(dg_inter, (slice(None), self._curve_idx), inter[1][:, :self._curve_idx.size])
-            g = np.concatenate([g, inter[0]])
-            dg = np.concatenate([dg, dg_inter], axis=0)
+        if self._interaction_plan is not None:
+            n_pts = points.shape[0]
+            self._interaction_points[:n_pts] = points
+            gi, dgi = self._interaction_plan.pose_value_and_jacobian(self._interaction_points)
+            # the object vertices are static: only the character's points move
+            g = np.concatenate([g, gi])
+            dg = np.concatenate([dg, dgi[:, :n_pts]], axis=0)
         return g, dg.reshape(dg.shape[0], -1)
 
 

@@ -37,7 +37,8 @@ with narrower hips and a shorter upper arm, e.g. CMU 131) put a hand resting on 
 inside the humanoid's thigh. After the copy, a few damped-least-squares steps on the
 humerus and radius hinges put each hand joint that is within 25 cm of the hips, a thigh or
 the trunk at the source's position relative to the nearest such segment, where that
-moves the hand away from the body (:func:`preserve_hand_relations`). Kinematic only: no collision geometry is consulted.
+moves the hand away from the body (:func:`preserve_hand_relations`). Kinematic only: no
+collision geometry is consulted.
 """
 
 from __future__ import annotations
