@@ -6,8 +6,12 @@ The scripted scenarios (sim/scenarios) are single, hand-designed experiments. Th
 benchmark complements them with many unbiased ones: start at a random database posture,
 hold the scene's usual joints (feet; on the ladder also the left hand and head), and drag
 the right hand over 60 frames to where it is a few frames later in the same motion
-primitive (5-30 cm away), so every target is reachable by a recorded posture. Each frame
-of both methods is audited in MuJoCo (self and object penetration deeper than 1 cm).
+primitive (5-30 cm away), through the positions it has in the database's records of the
+frames between (piecewise linear between them), so the targets follow a recorded path.
+Each frame of both methods is audited in MuJoCo (self and object penetration deeper than
+1 cm). On the ladder, in nearly half of the penetrating frames of both methods the
+gripping hand's palm box is 11-16 mm inside a rung: a box cannot wrap round a rung the
+way fingers do.
 """
 
 from __future__ import annotations
@@ -52,6 +56,22 @@ def trial_pairs(db: MotionDatabase, trials: int, joint: str, seed: int) -> list[
     return pairs
 
 
+def recorded_path(db: MotionDatabase, i: int, j: int, joint: str, frames: int) -> np.ndarray:
+    """Targets (frames, 3): the joint's positions in the records of i's primitive from i's
+    frame to j's, piecewise linear in record order, eased in and out."""
+    ch = db.character
+    lo, hi = sorted((int(db.record_frame[i]), int(db.record_frame[j])))
+    recs = np.flatnonzero((db.record_source == db.record_source[i])
+                          & (db.record_frame >= lo) & (db.record_frame <= hi))
+    recs = recs[np.argsort(db.record_frame[recs])]
+    if db.record_frame[i] > db.record_frame[j]:
+        recs = recs[::-1]
+    pts = np.array([ch.site_position(db.poses[r], joint) for r in recs])
+    s = 0.5 - 0.5 * np.cos(np.pi * np.arange(frames) / (frames - 1))
+    u = s * (len(pts) - 1)
+    return np.stack([np.interp(u, np.arange(len(pts)), pts[:, c]) for c in range(3)], axis=1)
+
+
 def run_kind(kind: str, trials: int, seed: int) -> dict:
     db = MotionDatabase.default(kind)
     ch = db.character
@@ -62,15 +82,14 @@ def run_kind(kind: str, trials: int, seed: int) -> dict:
     pairs = trial_pairs(db, trials, joint, seed)
     for i, j in pairs:
         start = db.poses[i]
-        a, b = ch.site_position(start, joint), ch.site_position(db.poses[j], joint)
+        path = recorded_path(db, i, j, joint, FRAMES)
         held = {h: ch.site_position(start, h) for h in HOLD[kind]}
         for name, cls in (("topology", TopologyIK), ("kinematic", KinematicIK)):
             ik = cls(db)
             q = start.copy()
             bad = 0
             for f in range(FRAMES):
-                s = 0.5 - 0.5 * np.cos(np.pi * f / (FRAMES - 1))
-                q = ik.step(q, {**held, joint: a + (b - a) * s})
+                q = ik.step(q, {**held, joint: path[f]})
                 report = audit.check(q)
                 bad += any(p.kind in ("self", "object") for p in report.penetrations)
             per_trial[name].append(bad)
