@@ -63,6 +63,18 @@ class BodyCurves:
         """GLI plan of the 10 body-curve pairs."""
         return GLIPlan(self.curves)
 
+    @cached_property
+    def point_curves(self) -> list[list[int]]:
+        """Each curve as indices into ``Character.points`` itself."""
+        return [self.point_indices[c].tolist() for c in self.curves]
+
+    @cached_property
+    def point_plan(self) -> GLIPlan:
+        """:attr:`plan` over the character points (P, 3) directly: the same values, and a
+        derivative w.r.t. every point with no gather or scatter (the solver's per-frame
+        use)."""
+        return GLIPlan(self.point_curves)
+
     @property
     def pair_names(self) -> list[str]:
         return [f"{self.names[i]}-{self.names[j]}" for i, j in self.plan.pairs]
@@ -118,17 +130,28 @@ class InteractionCurves:
     object_vertices: tuple[np.ndarray, ...]  # one (V, 3) array per object curve, world frame
 
     @cached_property
-    def _stacked(self) -> np.ndarray:
+    def object_points(self) -> np.ndarray:
+        """All object curve vertices, curves concatenated: (V_obj, 3), world frame."""
         return np.concatenate(self.object_vertices, axis=0)
+
+    def _object_curves(self, start: int) -> list[list[int]]:
+        """Each object curve as indices into a points array whose object vertices begin at
+        ``start``."""
+        out = []
+        for v in self.object_vertices:
+            out.append(list(range(start, start + len(v))))
+            start += len(v)
+        return out
 
     @cached_property
     def plan(self) -> GLIPlan:
-        n_body = int(self.body.point_indices.size)
-        obj, start = [], n_body
-        for v in self.object_vertices:
-            obj.append(list(range(start, start + len(v))))
-            start += len(v)
-        return GLIPlan(self.body.curves, obj)
+        return GLIPlan(self.body.curves, self._object_curves(int(self.body.point_indices.size)))
+
+    @cached_property
+    def point_plan(self) -> GLIPlan:
+        """:attr:`plan` over the character points followed by :attr:`object_points`,
+        (P + V_obj, 3): the same values, the derivative w.r.t. the points directly."""
+        return GLIPlan(self.body.point_curves, self._object_curves(self.body.character.n_points))
 
     @property
     def n_values(self) -> int:
@@ -137,7 +160,7 @@ class InteractionCurves:
     def all_vertices(self, points: np.ndarray) -> np.ndarray:
         """Body vertices then object vertices: (..., P, 3) -> (..., V_body + V_obj, 3)."""
         body = self.body.vertices(points)
-        obj = np.broadcast_to(self._stacked, body.shape[:-2] + self._stacked.shape)
+        obj = np.broadcast_to(self.object_points, body.shape[:-2] + self.object_points.shape)
         return np.concatenate([body, obj], axis=-2)
 
     def gli_vector(self, points: np.ndarray) -> np.ndarray:

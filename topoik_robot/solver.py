@@ -80,9 +80,9 @@ class StepResult:
         """max |G_new - G_input| over the 10 body-curve pairs (computed on first access:
         a diagnostic that no step needs, so neither solver pays for it per frame)."""
         if self._gli_probe is not None:
-            curves, points, gli_in = self._gli_probe
-            if gli_in.ndim == 2:  # the input's points: its GLI was not needed by the step
-                gli_in = curves.gli_vector(gli_in)
+            curves, points, points_in, gli_in = self._gli_probe
+            if gli_in is None:  # CH05: the step never needed the input's GLI
+                gli_in = curves.gli_vector(points_in)
             self._gli_change = float(np.max(np.abs(curves.gli_vector(points) - gli_in)))
             self._gli_probe = None
         return self._gli_change
@@ -320,24 +320,15 @@ class TopologyIK:
         self.normalized = db.scene == "basic"
         self._kin = _Kinematics(db)
         self._vectors = pose_to_vector(db.poses)
-        curve_idx = db.curves.point_indices
-        # The body-curve GLI plan over the character points themselves (curve vertex i is
-        # point curve_idx[i]): values as db.curves.plan, derivative w.r.t. all points.
-        body = [curve_idx[c].tolist() for c in db.curves.curves]
-        self._gli_plan = GLIPlan(body)
-        # Object scenes: the character-object plan (eq. 3) over the character points
-        # followed by the static object vertices, kept in one buffer whose first rows are
-        # refreshed per frame; values in db.interaction's order.
+        # GLI plans over the character points themselves (derivative w.r.t. every point);
+        # in object scenes the character-object plan (eq. 3) reads the points followed by
+        # the static object vertices, from one buffer whose first rows change per frame.
+        self._gli_plan = db.curves.point_plan
         self._interaction_plan: GLIPlan | None = None
         if db.interaction is not None:
-            n_pts = self._kin.forward(self.character.default_pose()).shape[0]
-            objects, start = [], n_pts
-            for v in db.interaction.object_vertices:
-                objects.append(list(range(start, start + len(v))))
-                start += len(v)
-            self._interaction_plan = GLIPlan(body, objects)
+            self._interaction_plan = db.interaction.point_plan
             self._interaction_points = np.concatenate(
-                [np.zeros((n_pts, 3)), *db.interaction.object_vertices])
+                [np.zeros((self.character.n_points, 3)), db.interaction.object_points])
         # hinge positions in the posture vector (root 6, then qpos[7:]) and their ranges
         self._hinge_x = self.character.hinge_qpos - 1
         self._hinge_lo, self._hinge_hi = self.character.ranges[:, 0], self.character.ranges[:, 1]
@@ -430,9 +421,8 @@ class TopologyIK:
         err = points[tidx] - tpos
         result.residuals = dict(zip(names, np.sqrt(np.einsum("ij,ij->i", err, err)).tolist(),
                                     strict=True))
-        # gli_change is computed when read; CH05 keeps the input's points, not its GLI
-        result._gli_probe = (self.db.curves, points,
-                             gli_in[:10] if gli_in is not None else points_in)
+        result._gli_probe = (self.db.curves, points, points_in,  # gli_change, when read
+                             None if gli_in is None else gli_in[:10])
         result.time = time.perf_counter() - t0
         self.last_result = result
         return current
