@@ -60,12 +60,7 @@ def recorded_path(db: MotionDatabase, i: int, j: int, joint: str, frames: int) -
     """Targets (frames, 3): the joint's positions in the records of i's primitive from i's
     frame to j's, piecewise linear in record order, eased in and out."""
     ch = db.character
-    lo, hi = sorted((int(db.record_frame[i]), int(db.record_frame[j])))
-    recs = np.flatnonzero((db.record_source == db.record_source[i])
-                          & (db.record_frame >= lo) & (db.record_frame <= hi))
-    recs = recs[np.argsort(db.record_frame[recs])]
-    if db.record_frame[i] > db.record_frame[j]:
-        recs = recs[::-1]
+    recs = db.records_between(i, int(db.record_frame[j]))
     pts = np.array([ch.site_position(db.poses[r], joint) for r in recs])
     s = 0.5 - 0.5 * np.cos(np.pi * np.arange(frames) / (frames - 1))
     u = s * (len(pts) - 1)

@@ -240,3 +240,14 @@ def test_cmu_filter_reduction(character) -> None:
     print(f"\nsubject 13 at 30 fps: {len(full)} -> {len(db)} records ({ratio:.2f}x)")
     assert 2.0 < ratio < 5.0
     assert set(db.sources) == {f.stem for f in files}
+
+
+def test_records_between_follow_the_clip_either_way(character) -> None:
+    poses = np.repeat(character.standing_pose()[None], 6, axis=0)
+    db = MotionDatabase.from_poses(poses, character, sources=["a", "b"],
+                                   record_source=[0, 1, 0, 0, 1, 0],
+                                   record_frame=[4, 0, 0, 9, 3, 6], filter_threshold=None)
+    np.testing.assert_array_equal(db.records_between(0, 9), [0, 5, 3])  # frames 4, 6, 9
+    np.testing.assert_array_equal(db.records_between(0, 0), [0, 2])  # back to frame 0
+    np.testing.assert_array_equal(db.records_between(1, 3), [1, 4])  # only clip "b"
+    np.testing.assert_array_equal(db.records_between(3, 9), [3])

@@ -34,11 +34,11 @@ def test_capsule_radii_within_70_to_100_percent_of_real(character):
 def test_torso_ellipsoids_within_70_to_100_percent_of_real(character):
     b = _builder()
     m = character.model
+    geoms = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g).split("_", 1)[1]: g
+             for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_ELLIPSOID}
+    assert set(geoms) == set(b.TORSO_REAL)
     for name, (depth, breadth) in b.TORSO_REAL.items():
-        body = "root" if name == "pelvis" else next(
-            k for k, v in {"lowerback": "abdomen", "upperback": "lower_chest",
-                           "thorax": "upper_chest"}.items() if v == name)
-        size = m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{body}_{name}")]
+        size = m.geom_size[geoms[name]]
         for k, real in ((0, depth), (1, breadth)):
             if real is not None:
                 assert 0.7 * real <= size[k] <= 1.0 * real, (name, k, size[k], real)

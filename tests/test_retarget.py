@@ -170,7 +170,7 @@ def test_hand_relations_never_pull_a_hand_into_the_body(character) -> None:
     copying that relation would sink the hands 5-8 cm into the thighs. The relation step
     only moves hands away from the hips/thighs/trunk, so those frames keep the copied
     angles and each hand ends no nearer the body's segments than the angle copy put it."""
-    from topoik_robot.motions.retarget import RELATION_SEGMENTS, _closest_on_segments
+    from topoik_robot.motions.retarget import body_distance
 
     sk, mo = _clip("143", "143_35")
     names = character.body_names
@@ -178,9 +178,7 @@ def test_hand_relations_never_pull_a_hand_into_the_body(character) -> None:
     def nearest(poses: np.ndarray, side: str) -> np.ndarray:
         pts = character.points_batch(poses)
         p = {n: pts[:, character.point_index(f"body:{n}")] for n in names}
-        a = np.stack([p[s] for _, s, _ in RELATION_SEGMENTS], 1)
-        b = np.stack([p[e] for _, _, e in RELATION_SEGMENTS], 1)
-        return _closest_on_segments(p[f"{side}hand"], a, b)[1].min(axis=1)
+        return body_distance(p[f"{side}hand"], p)
 
     frames = list(range(0, 120, 10))
     copied = retarget_amc(sk, mo, character, frames=frames, floor=False, hand_relations=False)

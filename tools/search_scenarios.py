@@ -48,10 +48,7 @@ def candidate_keys(db, record: int, joint: str, span: int, n_keys: int, back: bo
     """Keys (K, 4) [t, x, y, z] through the dragged joint's recorded positions after
     ``record`` in its primitive, or None when the primitive ends too soon."""
     ch = db.character
-    src, frame = db.record_source[record], db.record_frame[record]
-    same = np.flatnonzero((db.record_source == src) & (db.record_frame >= frame)
-                          & (db.record_frame <= frame + span))
-    same = same[np.argsort(db.record_frame[same])]
+    same = db.records_between(record, int(db.record_frame[record]) + span)
     if same.size < n_keys:
         return None
     pick = same[np.round(np.linspace(0, same.size - 1, n_keys)).astype(int)]

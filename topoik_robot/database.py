@@ -192,6 +192,17 @@ class MotionDatabase:
         """(clip name, frame index) of record ``i``."""
         return self.sources[int(self.record_source[i])], int(self.record_frame[i])
 
+    def records_between(self, i: int, frame: int) -> np.ndarray:
+        """Indices of the records of record ``i``'s clip from its frame to ``frame`` (either
+        way round, both ends included), in the order the clip plays them from ``i``: the
+        kept samples of a recorded path."""
+        start = int(self.record_frame[i])
+        lo, hi = sorted((start, int(frame)))
+        idx = np.flatnonzero((self.record_source == self.record_source[i])
+                             & (self.record_frame >= lo) & (self.record_frame <= hi))
+        idx = idx[np.argsort(self.record_frame[idx], kind="stable")]
+        return idx[::-1] if frame < start else idx
+
     # ------------------------------------------------------------------ building
     @classmethod
     def from_poses(

@@ -371,6 +371,18 @@ def _closest_on_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray
     return t, np.linalg.norm(a + t[..., None] * ab - p[:, None], axis=2)
 
 
+def relation_segments(points: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and ends (T, K, 3) of :data:`RELATION_SEGMENTS` from joint positions
+    (body name -> (T, 3))."""
+    return (np.stack([points[s] for _, s, _ in RELATION_SEGMENTS], 1),
+            np.stack([points[e] for _, _, e in RELATION_SEGMENTS], 1))
+
+
+def body_distance(p: np.ndarray, points: dict[str, np.ndarray]) -> np.ndarray:
+    """Distance (T,) of points p (T, 3) to the nearest relation segment of ``points``."""
+    return _closest_on_segments(p, *relation_segments(points))[1].min(axis=1)
+
+
 def hand_relation_targets(src: dict[str, np.ndarray], hum: dict[str, np.ndarray],
                           side: str) -> tuple[np.ndarray, np.ndarray]:
     """Where the humanoid's ``side`` hand joint should be to keep the source's relation.
@@ -386,10 +398,8 @@ def hand_relation_targets(src: dict[str, np.ndarray], hum: dict[str, np.ndarray]
     final target is ``hand + w (target - hand)``).
     """
     p = src[f"{side}hand"]
-    a_s = np.stack([src[s] for _, s, _ in RELATION_SEGMENTS], 1)
-    b_s = np.stack([src[e] for _, _, e in RELATION_SEGMENTS], 1)
-    a_h = np.stack([hum[s] for _, s, _ in RELATION_SEGMENTS], 1)
-    b_h = np.stack([hum[e] for _, _, e in RELATION_SEGMENTS], 1)
+    a_s, b_s = relation_segments(src)
+    a_h, b_h = relation_segments(hum)
     t, dist = _closest_on_segments(p, a_s, b_s)
     off = p[:, None] - (a_s + t[..., None] * (b_s - a_s))
     tgt = a_h + t[..., None] * (b_h - a_h) + off  # (T, K, 3)
@@ -458,8 +468,6 @@ def preserve_hand_relations(lay: _Layout, q: np.ndarray, src: dict[str, np.ndarr
             pos[n][i] = d.xpos[b]
         for s in "lr":
             rot[s][i] = d.xmat[ids[f"{s}clavicle"]].reshape(3, 3)
-    a_h = np.stack([pos[n] for _, n, _ in RELATION_SEGMENTS], 1)
-    b_h = np.stack([pos[n] for _, _, n in RELATION_SEGMENTS], 1)
     for s in "lr":
         target, w = hand_relation_targets(src, pos, s)
         # Only ever away from the body: the relation undoes what other proportions do to a
@@ -467,9 +475,7 @@ def preserve_hand_relations(lay: _Layout, q: np.ndarray, src: dict[str, np.ndarr
         # the segments than the copied hand would press the hand into the body; that comes
         # from skeletons inconsistent there (CMU 143's wrist joints sit at its hip-joint
         # centres at rest), so such frames keep the copied angles.
-        nearer = (np.min(_closest_on_segments(target, a_h, b_h)[1], axis=1)
-                  < np.min(_closest_on_segments(pos[f"{s}hand"], a_h, b_h)[1], axis=1))
-        w = np.where(nearer, 0.0, w)
+        w = np.where(body_distance(target, pos) < body_distance(pos[f"{s}hand"], pos), 0.0, w)
         act = w > 0
         if not np.any(act):
             continue
