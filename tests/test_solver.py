@@ -3,7 +3,7 @@ import pytest
 
 from topoik_robot import KinematicIK, MotionDatabase, TopologyIK
 from topoik_robot.errors import DatabaseError, PoseError, TargetError
-from topoik_robot.solver import _Kinematics, solve_kkt
+from topoik_robot.solver import solve_kkt
 
 FEET_HAND = ("lfoot", "rfoot", "rhand")
 
@@ -121,15 +121,6 @@ def test_bad_input_raises_typed_errors(db, character):
         TopologyIK(db.subset(np.array([], dtype=int)))
     with pytest.raises(ValueError):
         TopologyIK(db, k=0)
-
-
-def test_solver_jacobian_matches_mujoco(db, character):
-    kin = _Kinematics(db)
-    pose = db.poses[3]
-    pts = kin.forward(pose)
-    jac = kin.jacobian(pts)
-    ref = character.point_jacobian(pose)
-    np.testing.assert_allclose(jac, ref, atol=1e-9)
 
 
 def test_kkt_solution_meets_constraints_and_minimizes_energy():

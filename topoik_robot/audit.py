@@ -16,11 +16,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ._resources import data_path
 from ._validate import as_poses
 from .errors import ModelError, PoseError, UnknownNameError
-
-SCENES = ("basic", "chair", "ladder")
+from .scenes import SCENES, scene_path  # noqa: F401  (re-exported)
 
 
 @dataclass(frozen=True)
@@ -107,18 +105,6 @@ class MotionAudit:
             for p in f.penetrations:
                 depth[p.pair] = max(depth.get(p.pair, 0.0), p.depth)
         return [(pair, c, depth[pair]) for pair, c in counts.most_common(n)]
-
-
-def scene_path(scene: str | Path) -> Path:
-    """MJCF path of a named scene (basic, chair, ladder) or of a given file."""
-    if isinstance(scene, str) and scene in SCENES:
-        return data_path("models", f"scene_{scene}.xml")
-    path = Path(scene)
-    if path.suffix.lower() == ".xml" and path.is_file():
-        return path
-    if path.suffix.lower() == ".xml":
-        raise ModelError(f"scene file not found: {path}")
-    raise UnknownNameError(f"unknown scene {scene!r}; known: {', '.join(SCENES)} or an MJCF path")
 
 
 class ContactAudit:

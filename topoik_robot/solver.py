@@ -40,8 +40,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -50,10 +51,13 @@ from scipy.linalg import lapack
 if TYPE_CHECKING:
     from .database import MotionDatabase
 
+from .contacts import ContactConstraints
 from .errors import DatabaseError, TargetError
 from .gli import GLIPlan
+from .kinematics import Kinematics
 from .latent import LatentSpace, NearestSearch, nearest_in_subset
 from .posture import pose_to_vector, right_jacobian, vector_to_pose
+from .refine import FullSpaceRefinement
 
 Targets = Mapping[str, "np.ndarray | list[float] | tuple[float, float, float]"]
 
@@ -71,6 +75,10 @@ class StepResult:
     fallback: bool = False  # the damped null-space solve was used
     step_limited: bool = False
     clamped: int = 0  # hinges clamped to their range
+    active_contacts: list[str] = field(default_factory=list)  # geom pairs held at d_min
+    min_distance: float = float("inf")  # smallest signed distance of a near pair, metres
+    target_given_up: bool = False  # a target was left unmet because a contact held it back
+    refine_iterations: int = 0  # QP solves of the full-space refinement
     _gli_change: float = 0.0
     notes: list[str] = field(default_factory=list)
     _gli_probe: tuple | None = field(default=None, repr=False)
@@ -215,72 +223,6 @@ def _solve_spd(a: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return lapack.dpotrs(factor, rhs)[0]
 
 
-# ----------------------------------------------------------------------------- kinematics
-class _Kinematics:
-    """Joint positions and their analytic Jacobians from one MuJoCo forward pass."""
-
-    def __init__(self, db: MotionDatabase) -> None:
-        ch = db.character
-        self.character = ch
-        m = ch.model
-        self.model = m
-        self.data = ch.kinematics(ch.default_pose())  # the character's (reused) MjData
-        point_body = np.concatenate([np.arange(1, m.nbody), m.site_bodyid]).astype(int)
-        dof_body = m.dof_bodyid.astype(int)
-        # ancestor[p, j]: dof j moves point p (its body is p's body or an ancestor of it)
-        anc = np.zeros((point_body.size, m.nv), dtype=bool)
-        for p, b in enumerate(point_body):
-            chain = set()
-            while b > 0:
-                chain.add(b)
-                b = int(m.body_parentid[b])
-            anc[p] = np.isin(dof_body, list(chain))
-        self.ancestor = anc.astype(float)[:, None, :]  # (P, 1, nv), broadcast over xyz
-        self.hinge_jnt = np.array([j for j in range(1, m.njnt)], dtype=int)
-        self.hinge_dof = m.jnt_dofadr[self.hinge_jnt].astype(int)
-
-    def forward(self, pose: np.ndarray) -> np.ndarray:
-        """Joint positions (P, 3) of an already validated pose; fills the data for jacobian."""
-        d = self.character.kinematics(pose)
-        return np.concatenate([d.xpos[1:], d.site_xpos])
-
-    def jacobian(self, points: np.ndarray) -> np.ndarray:
-        """d points / d qvel: (P, 3, nv), after :meth:`forward`.
-
-        Rotational dof j with world axis a_j through anchor o_j moves point p (when its body
-        is an ancestor of p's) by ``a_j x (p - o_j) = a_j x p - a_j x o_j``. The cross
-        product with p is linear in p, ``a_j x p = [a_j]x p``: with the skew matrices of all
-        axes laid out as one (3, 3 nv) matrix, all points and dofs are one product.
-        """
-        d = self.data
-        nv = self.model.nv
-        axes = np.empty((nv, 3))
-        anchors = np.empty((nv, 3))
-        axes[0:3] = 0.0
-        anchors[0:3] = 0.0
-        axes[3:6] = d.xmat[1].reshape(3, 3).T  # body-frame angular axes, world coordinates
-        anchors[3:6] = d.xpos[1]
-        axes[self.hinge_dof] = d.xaxis[self.hinge_jnt]
-        anchors[self.hinge_dof] = d.xanchor[self.hinge_jnt]
-        skew = (_SKEW @ axes.T).reshape(3, 3, nv)  # skew[e, c, j] = ([a_j]x)[c, e]
-        ao = np.einsum("ecj,je->cj", skew, anchors)  # (a_j x o_j)[c]
-        jac = (points @ skew.reshape(3, -1)).reshape(-1, 3, nv)
-        jac -= ao
-        jac *= self.ancestor
-        jac[:, :, 0:3] = _EYE3  # root translation, world frame
-        return jac
-
-
-#: The skew (cross-product) matrix as a linear map of the axis: rows (e, c), columns d,
-#: ``_SKEW[3 e + c, d] = epsilon_{c d e}``, so ``(a x p)[c] = sum_e p[e] (_SKEW @ a)[3 e + c]``.
-_SKEW = np.zeros((9, 3))
-for _c, _d, _e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _SKEW[3 * _e + _c, _d] = 1.0
-    _SKEW[3 * _d + _c, _e] = -1.0
-del _c, _d, _e
-_EYE3 = np.eye(3)
-
-
 # ----------------------------------------------------------------------------- solvers
 class TopologyIK:
     """Topology-aware data-driven IK (Ho, Shum, Cheung, Yuen 2013).
@@ -291,6 +233,13 @@ class TopologyIK:
     ``n_topology``: size of the GLI-nearest subset the k neighbours are chosen from;
     ``max_step``: largest posture change per iteration (posture-vector norm, radians/metres);
     ``tolerance``: stop iterating when every constraint is met to this (metres).
+
+    ``contacts`` (default True): after the latent iterations, a full-space refinement
+    (:mod:`topoik_robot.refine`) moves from the frame's input toward the latent posture,
+    meets the positional constraints and keeps every near geom pair of the character and
+    the database's scene at signed distance >= ``clearance`` (metres; against the floor,
+    ``floor_clearance``). ``contacts=False`` is the paper's method exactly.
+    ``refine_iterations``: QP solves of the refinement per frame.
     """
 
     use_topology = True
@@ -298,7 +247,9 @@ class TopologyIK:
     def __init__(self, db: MotionDatabase, k: int = 50, latent_dim: int = 30,
                  iterations: int = 3, *, w_t: float = 1.0, w_m: float = 0.2, w_s: float = 1.0,
                  n_topology: int | None = None, max_step: float = 0.6,
-                 tolerance: float = 1e-4, use_tree: bool | None = None) -> None:
+                 tolerance: float = 1e-4, use_tree: bool | None = None,
+                 contacts: bool = True, clearance: float = 0.002, floor_clearance: float = 0.0,
+                 refine_iterations: int = 3) -> None:
         if len(db) == 0:
             raise DatabaseError("the motion database is empty")
         for name, value, lo in (("k", k, 2), ("latent_dim", latent_dim, 1),
@@ -318,7 +269,7 @@ class TopologyIK:
         self.max_step = float(max_step)
         self.tolerance = float(tolerance)
         self.normalized = db.scene == "basic"
-        self._kin = _Kinematics(db)
+        self._kin = Kinematics(self.character.model)
         self._vectors = pose_to_vector(db.poses)
         # GLI plans over the character points themselves (derivative w.r.t. every point);
         # in object scenes the character-object plan (eq. 3) reads the points followed by
@@ -335,6 +286,16 @@ class TopologyIK:
         topo = db.gli if db.object_gli is None else np.hstack([db.gli, db.object_gli])
         self._kin_search = NearestSearch(self._vectors, use_tree=use_tree)
         self._topo_search = NearestSearch(topo, use_tree=use_tree)
+        self.contacts = bool(contacts)
+        self._refinement: FullSpaceRefinement | None = None
+        if self.contacts:
+            ch = self.character
+            lo, hi = np.full(ch.nv, -np.inf), np.full(ch.nv, np.inf)
+            lo[ch.hinge_dof], hi[ch.hinge_dof] = ch.ranges[:, 0], ch.ranges[:, 1]
+            self._refinement = FullSpaceRefinement(
+                self._kin, ContactConstraints(db.scene, clearance=clearance,
+                                              floor_clearance=floor_clearance),
+                lo, hi, iterations=refine_iterations, tolerance=tolerance)
         self.last_result: StepResult | None = None
 
     # -------------------------------------------------------------- public
@@ -416,6 +377,14 @@ class TopologyIK:
             result.clamped = int(np.count_nonzero(clipped != candidate))
             current = clipped
             result.iterations = it + 1
+        if self._refinement is not None:
+            refined = self._refinement.solve(pose, current, tidx, tpos)
+            current = refined.qpos
+            result.active_contacts = refined.active_pairs
+            result.min_distance = refined.min_distance
+            result.target_given_up = refined.target_given_up
+            result.refine_iterations = refined.iterations
+            converged = False
         if not converged:
             points = self._kin.forward(current)
         err = points[tidx] - tpos
@@ -525,5 +494,11 @@ class KinematicIK(TopologyIK):
     use_topology = False
 
 
-#: The methods by name, as scenario files, the CLI and the editor spell them.
-SOLVERS: dict[str, type[TopologyIK]] = {"topology": TopologyIK, "kinematic": KinematicIK}
+#: The methods by name, as scenario files, the CLI and the editor spell them: the two
+#: methods with contact safety (the default), and each exactly as published (``-paper``).
+SOLVERS: dict[str, Callable[..., TopologyIK]] = {
+    "topology": TopologyIK,
+    "kinematic": KinematicIK,
+    "topology-paper": partial(TopologyIK, contacts=False),
+    "kinematic-paper": partial(KinematicIK, contacts=False),
+}

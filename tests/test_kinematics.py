@@ -1,0 +1,62 @@
+import mujoco
+import numpy as np
+import pytest
+
+from topoik_robot import Character, MotionDatabase
+from topoik_robot._resources import data_path
+from topoik_robot.errors import ModelError
+from topoik_robot.kinematics import Kinematics, ancestor_mask
+
+
+def test_jacobian_matches_mujoco(character):
+    db = MotionDatabase.default("basic")
+    kin = Kinematics(character.model)
+    for pose in db.poses[[3, 200]]:
+        pts = kin.forward(pose)
+        np.testing.assert_allclose(pts, character.points(pose), atol=1e-12)
+        np.testing.assert_allclose(kin.jacobian(pts), character.point_jacobian(pose), atol=1e-9)
+
+
+def test_jacobian_is_of_its_own_last_forward_pass(character):
+    """Another user of the character's MjData can't change what a Kinematics returns."""
+    db = MotionDatabase.default("basic")
+    kin = Kinematics(character.model)
+    pts = kin.forward(db.poses[3])
+    character.points(db.poses[50])  # fills the character's own data with another pose
+    np.testing.assert_allclose(kin.jacobian(pts), character.point_jacobian(db.poses[3]), atol=1e-9)
+
+
+def test_servo_model_jacobian_matches_finite_differences():
+    m = mujoco.MjModel.from_xml_path(str(data_path("models", "servo_humanoid.xml")))
+    kin = Kinematics(m)
+    rng = np.random.default_rng(0)
+    q = m.qpos0.copy()
+    q[7:] = rng.uniform(-0.5, 0.5, m.nq - 7)
+    pts = kin.forward(q)
+    jac = kin.jacobian(pts)
+    eps = 1e-6
+    for j in rng.choice(m.nv, 8, replace=False):
+        dq = np.zeros(m.nv)
+        dq[j] = eps
+        q2 = q.copy()
+        mujoco.mj_integratePos(m, q2, dq, 1.0)
+        np.testing.assert_allclose((kin.forward(q2) - pts) / eps, jac[:, :, j], atol=1e-5)
+
+
+def test_ancestor_mask_follows_the_tree(character):
+    m = character.model
+    rhand = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "rhand")
+    lfoot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "lfoot")
+    mask = ancestor_mask(m, np.array([rhand, lfoot]))
+    names = [character.joint_names[i] for i, d in enumerate(character.hinge_dof) if mask[0, d]]
+    assert any(n.startswith("rhumerus") for n in names)
+    assert not any(n.startswith("lhumerus") or n.startswith("lfemur") for n in names)
+    assert mask[:, :6].all()  # the root moves everything
+
+
+def test_needs_a_free_root():
+    m = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><joint type='hinge'/><geom size='.1'/></body></worldbody></mujoco>")
+    with pytest.raises(ModelError):
+        Kinematics(m)
+    assert Character().model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE

@@ -1,0 +1,106 @@
+"""Forward kinematics of points and their analytic Jacobians, for any free-root hinge model.
+
+*Points* are every body origin (bodies 1..nbody-1) followed by every site, in world
+coordinates (metres), the convention of :class:`topoik_robot.character.Character`. The
+Jacobians are w.r.t. MuJoCo's velocity vector ``qvel`` (nv,): root translation in the world
+frame, root rotation in the body frame, then one entry per hinge.
+
+:class:`Kinematics` owns its ``MjData``: a Jacobian is always of the pose passed to the last
+:meth:`Kinematics.forward` of *this* object, never of data another caller filled in.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .errors import ModelError
+
+#: The skew (cross-product) matrix as a linear map of the axis: rows (e, c), columns d,
+#: ``_SKEW[3 e + c, d] = epsilon_{c d e}``, so ``(a x p)[c] = sum_e p[e] (_SKEW @ a)[3 e + c]``.
+_SKEW = np.zeros((9, 3))
+for _c, _d, _e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _SKEW[3 * _e + _c, _d] = 1.0
+    _SKEW[3 * _d + _c, _e] = -1.0
+del _c, _d, _e
+
+
+def point_bodies(model: mujoco.MjModel) -> np.ndarray:
+    """Body id of each point (P,): bodies 1..nbody-1, then each site's body."""
+    return np.concatenate([np.arange(1, model.nbody), model.site_bodyid]).astype(int)
+
+
+def ancestor_mask(model: mujoco.MjModel, bodies: np.ndarray) -> np.ndarray:
+    """``mask[i, j]`` (len(bodies), nv) is True when dof j moves body ``bodies[i]``: the
+    dof's body is that body or one of its ancestors."""
+    chains = np.zeros((model.nbody, model.nbody), dtype=bool)  # chains[b, a]: a is b or above
+    for b in range(1, model.nbody):  # parents precede children in MuJoCo's body order
+        chains[b] = chains[model.body_parentid[b]]
+        chains[b, b] = True
+    return chains[np.asarray(bodies, dtype=int)][:, model.dof_bodyid]
+
+
+class Kinematics:
+    """Points and their analytic Jacobians from one MuJoCo forward pass.
+
+    ``model`` must have a free root joint first and hinge joints otherwise (the humanoid
+    and the servo humanoid both do).
+    """
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        if model.njnt == 0 or model.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ModelError("Kinematics needs a model whose first joint is a free joint")
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.nv = int(model.nv)
+        self.point_body = point_bodies(model)
+        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in
+                 range(1, model.nbody)]
+        names += [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, s) or "" for s in
+                  range(model.nsite)]
+        #: name of each point: body names, then site names
+        self.point_names = names
+        self.ancestor = ancestor_mask(model, self.point_body).astype(float)[:, None, :]
+        self.hinge_jnt = np.arange(1, model.njnt, dtype=int)
+        self.hinge_dof = model.jnt_dofadr[self.hinge_jnt].astype(int)
+        self._eye3 = np.eye(3)
+
+    def forward(self, pose: np.ndarray) -> np.ndarray:
+        """Points (P, 3), metres, of a validated qpos (nq,); keeps the data for the Jacobian."""
+        d = self.data
+        d.qpos[:] = pose
+        mujoco.mj_kinematics(self.model, d)
+        return np.concatenate([d.xpos[1:], d.site_xpos])
+
+    def _axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """World axis (nv, 3) and anchor (nv, 3) of every dof, from the last forward pass."""
+        d = self.data
+        axes = np.zeros((self.nv, 3))
+        anchors = np.zeros((self.nv, 3))
+        axes[3:6] = d.xmat[1].reshape(3, 3).T  # body-frame angular axes, world coordinates
+        anchors[3:6] = d.xpos[1]
+        axes[self.hinge_dof] = d.xaxis[self.hinge_jnt]
+        anchors[self.hinge_dof] = d.xanchor[self.hinge_jnt]
+        return axes, anchors
+
+    def _rotational_jacobian(self, points: np.ndarray) -> np.ndarray:
+        """Unmasked ``a_j x (p - o_j)`` for every point and dof: (P, 3, nv).
+
+        The cross product with p is linear in p, ``a_j x p = [a_j]x p``: with the skew
+        matrices of all axes laid out as one (3, 3 nv) matrix, all points and dofs are one
+        product.
+        """
+        axes, anchors = self._axes()
+        nv = self.nv
+        skew = (_SKEW @ axes.T).reshape(3, 3, nv)  # skew[e, c, j] = ([a_j]x)[c, e]
+        ao = np.einsum("ecj,je->cj", skew, anchors)  # (a_j x o_j)[c]
+        jac = (points @ skew.reshape(3, -1)).reshape(-1, 3, nv)
+        jac -= ao
+        return jac
+
+    def jacobian(self, points: np.ndarray) -> np.ndarray:
+        """d points / d qvel (P, 3, nv) of the points of the last :meth:`forward`."""
+        jac = self._rotational_jacobian(points)
+        jac[:, :, 0:3] = self._eye3  # root translation, world frame
+        jac *= self.ancestor  # a static body (an object in a scene) moves with no dof
+        return jac

@@ -1,0 +1,191 @@
+"""The full-space refinement: a small QP in every joint that makes a posture contact-safe.
+
+The latent space (paper section 5) cannot express every posture: off the database it loses
+targets, and its five skeleton curves do not see shallow contacts (a hand pressed into a
+thigh). After the paper's latent iterations, :class:`FullSpaceRefinement` takes a few
+linearized steps ``dq`` (nv,) in the full joint space (root and every hinge) from a *start*
+posture (the frame's input, the last clean output) toward a *prior* posture (the latent
+step's output, the data prior):
+
+    minimize   sum_p ||J_p dq - (p*_p - p_p)||^2 + rho^2 ||dq_h - (q*_h - q_h)||^2
+               + w^2 sum_t ||J_t dq - (x_t - p_t)||^2
+    subject to d_i + J_i dq >= d_min_i          every near geom pair (contacts.py)
+               lo_h - q_h <= dq_h <= hi_h - q_h  every hinge's range
+               |dq_j| <= trust                   the linearization's trust region
+
+- The prior term is measured in metres of joint-position displacement (every body origin
+  and site, p* the prior's points), not in radians, so a posture change costs what it looks
+  like; ``rho`` (metres per radian) keeps the hinges that move no point (twists) defined.
+- The positional constraints are a weighted term (``w`` = ``target_weight``, 1e3 by
+  default), hard in effect when reachable: the QP then stays feasible when a target and a
+  contact conflict, the contact wins, and :attr:`RefineResult.target_given_up` says so.
+- Contacts are linearized again every iteration, from the current posture; the trust region
+  keeps the step inside the margin in which near pairs are seen.
+
+The QP is solved by DAQP (a dense active-set solver with simple-bound support, as mink
+uses): ~56 unknowns and a few dozen inequalities per frame, where it takes tens of us.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import daqp
+import mujoco
+import numpy as np
+
+from .kinematics import Kinematics
+
+if TYPE_CHECKING:
+    from .contacts import ContactConstraints, ContactRows
+
+_INF = 1e30  # DAQP's "no bound"
+
+
+@dataclass
+class RefineResult:
+    """The outcome of :meth:`FullSpaceRefinement.solve`.
+
+    ``qpos`` (nq,) the refined posture; ``iterations`` QP solves; ``active_pairs`` names of
+    the contact pairs whose inequality is active at the end (within ``active_tol``);
+    ``min_distance`` the smallest signed distance of a near pair (m; ``inf`` when none is
+    near); ``target_given_up``: a target was left unmet (by more than ``tolerance``)
+    because a contact held it back; ``residuals`` (t,) distance to each target (m).
+    """
+
+    qpos: np.ndarray
+    iterations: int = 0
+    active_pairs: list[str] = field(default_factory=list)
+    min_distance: float = float("inf")
+    target_given_up: bool = False
+    residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    soft_contacts: bool = False  # the hard QP was infeasible; contacts were softened
+
+
+class FullSpaceRefinement:
+    """Contact-safe full-space steps toward a prior posture, meeting positional constraints.
+
+    ``kinematics``: points and Jacobians of the character; ``contacts``: the scene's contact
+    constraints (None: joint ranges and targets only); ``lo``, ``hi`` (nv,): bounds of each
+    dof in the velocity space relative to zero (``-inf``/``inf`` for the root), radians;
+    ``iterations``: at most this many QP solves; ``rho``: metres of displacement one radian
+    of a hinge costs in the prior; ``target_weight``: weight of the positional constraints
+    relative to the prior; ``trust``: largest change of one dof per iteration (rad or m);
+    ``tolerance``: a target counts as met within this (m); ``point_weights`` (P,): weight of
+    each point in the prior term (default 1).
+    """
+
+    def __init__(self, kinematics: Kinematics, contacts: ContactConstraints | None,
+                 lo: np.ndarray, hi: np.ndarray, *, iterations: int = 3, rho: float = 0.02,
+                 target_weight: float = 1e3, trust: float = 0.25, tolerance: float = 1e-4,
+                 active_tol: float = 1e-4, point_weights: np.ndarray | None = None) -> None:
+        self.kin = kinematics
+        self.contacts = contacts
+        self.nv = kinematics.nv
+        self.iterations = int(iterations)
+        self.rho = float(rho)
+        self.target_weight = float(target_weight)
+        self.trust = float(trust)
+        self.tolerance = float(tolerance)
+        self.active_tol = float(active_tol)
+        self.max_point_step = 0.5 * contacts.margin if contacts is not None else np.inf
+        self._lo = np.asarray(lo, dtype=float)
+        self._hi = np.asarray(hi, dtype=float)
+        self._hinge_dof = kinematics.hinge_dof
+        self._hinge_qpos = kinematics.model.jnt_qposadr[kinematics.hinge_jnt].astype(int)
+        n_pts = kinematics.point_body.size
+        w = np.ones(n_pts) if point_weights is None else np.asarray(point_weights, dtype=float)
+        self._point_w = np.repeat(np.sqrt(w), 3)  # per row of the stacked (3P) point Jacobian
+        self._reg = np.zeros(self.nv)
+        self._reg[self._hinge_dof] = self.rho ** 2
+
+    def solve(self, start: np.ndarray, prior: np.ndarray, target_idx: np.ndarray,
+              target_pos: np.ndarray) -> RefineResult:
+        """Refine from ``start`` (nq,) toward ``prior`` (nq,), meeting the targets: points
+        ``target_idx`` (t,) at ``target_pos`` (t, 3), metres."""
+        kin = self.kin
+        prior_points = kin.forward(prior)
+        prior_hinges = prior[self._hinge_qpos]
+        q = np.array(start, dtype=float)
+        result = RefineResult(qpos=q)
+        w2 = self.target_weight ** 2
+        for it in range(self.iterations + 1):
+            points = kin.forward(q)
+            rows = self.contacts.compute(q) if self.contacts is not None else None
+            err = target_pos - points[target_idx]
+            met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
+            clean = rows is None or rows.min_slack >= -self.active_tol
+            if it == self.iterations or (met and clean and self._at_prior(q, prior)):
+                break
+            jac = kin.jacobian(points)  # (P, 3, nv)
+            jp = jac.reshape(-1, self.nv) * self._point_w[:, None]
+            h = jp.T @ jp
+            f = -(jp.T @ ((prior_points - points).ravel() * self._point_w))
+            h.flat[:: self.nv + 1] += self._reg
+            f[self._hinge_dof] -= self._reg[self._hinge_dof] * (prior_hinges - q[self._hinge_qpos])
+            if target_idx.size:
+                jt = jac[target_idx].reshape(-1, self.nv)
+                h += w2 * (jt.T @ jt)
+                f -= w2 * (jt.T @ err.ravel())
+            dq, soft = self._qp(h, f, q, rows)
+            result.soft_contacts |= soft
+            # A pair farther than the margin is unseen by this QP: no point may move more
+            # than half the margin in one step. Scaling keeps the step feasible (a convex
+            # combination of dq and the feasible 0 when the start is clean).
+            step = jac @ dq  # (P, 3) point motion, metres
+            motion = float(np.sqrt(np.einsum("ij,ij->i", step, step).max()))
+            if motion > self.max_point_step:
+                dq *= self.max_point_step / motion
+            q = self._integrate(q, dq)
+            result.iterations = it + 1
+            if motion < 1e-5 and clean:  # converged: the QP no longer moves the posture
+                break
+        result.qpos = q
+        result.residuals = np.sqrt(np.einsum("ij,ij->i", err, err))
+        if rows is not None and len(rows):
+            active = rows.slack <= self.active_tol
+            result.active_pairs = self.contacts.pair_names(rows, active)
+            result.min_distance = rows.min_distance
+            result.target_given_up = bool(active.any() and result.residuals.size
+                                          and result.residuals.max() > self.tolerance)
+        return result
+
+    def _at_prior(self, q: np.ndarray, prior: np.ndarray) -> bool:
+        """No pull left toward the prior worth another solve (hinges within 1e-3 rad)."""
+        return float(np.abs(q[self._hinge_qpos] - prior[self._hinge_qpos]).max()) < 1e-3
+
+    def _qp(self, h: np.ndarray, f: np.ndarray, q: np.ndarray,
+            rows: ContactRows | None) -> tuple[np.ndarray, bool]:
+        """One QP step: DAQP with simple bounds (ranges, trust region) and contact rows."""
+        upper = np.full(self.nv, self.trust)
+        lower = -upper
+        hq = q[self._hinge_qpos]
+        upper[self._hinge_dof] = np.minimum(upper[self._hinge_dof], self._hi[self._hinge_dof] - hq)
+        lower[self._hinge_dof] = np.maximum(lower[self._hinge_dof], self._lo[self._hinge_dof] - hq)
+        lower = np.minimum(lower, 0.0)  # a hinge already past its range may come back
+        upper = np.maximum(upper, 0.0)
+        if rows is None or not len(rows):
+            a = np.zeros((0, self.nv))
+            bu, bl = upper, lower
+        else:
+            a = rows.jacobian
+            bl = np.concatenate([lower, rows.clearance - rows.distance])
+            bu = np.concatenate([upper, np.full(len(rows), _INF)])
+        sense = np.zeros(bu.size, dtype=np.int32)
+        x, _, flag, _ = daqp.solve(h, f, a, bu, bl, sense)
+        if flag == 1:
+            return np.asarray(x), False
+        # Infeasible (e.g. a deep penetration that the trust region cannot undo in one
+        # step): contacts become soft constraints, violated as little as possible.
+        sense[self.nv:] = 8
+        x, _, flag, _ = daqp.solve(h, f, a, bu, bl, sense)
+        if flag == 1 or np.isfinite(x).all():
+            return np.asarray(x), True
+        return np.zeros(self.nv), True
+
+    def _integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        out = q.copy()
+        mujoco.mj_integratePos(self.kin.model, out, dq, 1.0)
+        return out
+
