@@ -66,24 +66,29 @@ class RefineResult:
 class FullSpaceRefinement:
     """Contact-safe full-space steps toward a prior posture, meeting positional constraints.
 
-    ``kinematics``: points and Jacobians of the character; ``contacts``: the scene's contact
-    constraints (None: joint ranges and targets only); ``lo``, ``hi`` (nv,): bounds of each
-    dof in the velocity space relative to zero (``-inf``/``inf`` for the root), radians;
-    ``iterations``: at most this many QP solves; ``rho``: metres of displacement one radian
-    of a hinge costs in the prior; ``target_weight``: weight of the positional constraints
-    relative to the prior; ``trust``: largest change of one dof per iteration (rad or m);
-    ``tolerance``: a target counts as met within this (m); ``point_weights`` (P,): weight of
-    each point in the prior term (default 1).
+    - ``kinematics``: points and Jacobians of the character.
+    - ``contacts``: the scene's contact constraints (None: joint ranges and targets only).
+    - ``lo``, ``hi`` (nv,): bounds of each dof in the velocity space relative to zero
+      (``-inf``/``inf`` for the root), radians.
+    - ``iterations``: QP solves per call, up to ``max_iterations`` while a target is unmet
+      and the steps are still limited by the margin (catching up after a fast move).
+    - ``rho``: metres of displacement that one radian of a hinge costs in the prior.
+    - ``target_weight``: weight of the positional constraints relative to the prior.
+    - ``trust``: largest change of one dof per iteration (rad or m).
+    - ``tolerance``: a target counts as met within this (m).
+    - ``point_weights`` (P,): weight of each point in the prior term (default 1).
     """
 
     def __init__(self, kinematics: Kinematics, contacts: ContactConstraints | None,
                  lo: np.ndarray, hi: np.ndarray, *, iterations: int = 3, rho: float = 0.02,
-                 target_weight: float = 1e3, trust: float = 0.25, tolerance: float = 1e-4,
+                 max_iterations: int = 10, target_weight: float = 1e3, trust: float = 0.25,
+                 tolerance: float = 1e-4,
                  active_tol: float = 1e-4, point_weights: np.ndarray | None = None) -> None:
         self.kin = kinematics
         self.contacts = contacts
         self.nv = kinematics.nv
         self.iterations = int(iterations)
+        self.max_iterations = max(int(max_iterations), self.iterations)
         self.rho = float(rho)
         self.target_weight = float(target_weight)
         self.trust = float(trust)
@@ -101,23 +106,43 @@ class FullSpaceRefinement:
         self._reg[self._hinge_dof] = self.rho ** 2
 
     def solve(self, start: np.ndarray, prior: np.ndarray, target_idx: np.ndarray,
-              target_pos: np.ndarray) -> RefineResult:
+              target_pos: np.ndarray, *, start_at_prior_within: float | None = None
+              ) -> RefineResult:
         """Refine from ``start`` (nq,) toward ``prior`` (nq,), meeting the targets: points
-        ``target_idx`` (t,) at ``target_pos`` (t, 3), metres."""
+        ``target_idx`` (t,) at ``target_pos`` (t, 3), metres.
+
+        ``start_at_prior_within`` (m): start at the prior itself when none of its pairs is
+        deeper than this below its clearance. A shallow penetration is pushed back out the
+        way it came in; a deep one might be pushed out the far side (a hand through a
+        thigh), so then the refinement starts from ``start``, the last clean posture, and
+        the contacts hold it on its side.
+        """
         kin = self.kin
         prior_points = kin.forward(prior)
         prior_hinges = prior[self._hinge_qpos]
         q = np.array(start, dtype=float)
+        rows = None
+        if start_at_prior_within is not None and self.contacts is not None:
+            rows = self.contacts.compute(prior)
+            err_prior = np.abs(prior_points[target_idx] - target_pos).max(initial=0.0)
+            err_start = np.abs(kin.forward(start)[target_idx] - target_pos).max(initial=0.0)
+            if rows.min_slack >= -start_at_prior_within and err_prior <= err_start:
+                q = np.array(prior, dtype=float)
+            else:
+                rows = None
         result = RefineResult(qpos=q)
         w2 = self.target_weight ** 2
-        for it in range(self.iterations + 1):
+        capped = False
+        for it in range(self.max_iterations + 1):
             points = kin.forward(q)
-            rows = self.contacts.compute(q) if self.contacts is not None else None
+            if it > 0 or rows is None:
+                rows = self.contacts.compute(q) if self.contacts is not None else None
             err = target_pos - points[target_idx]
             met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
             clean = rows is None or rows.min_slack >= -self.active_tol
-            if it == self.iterations or (met and clean and self._at_prior(q, prior)):
-                break
+            if (met and clean and self._at_prior(q, prior)) or it == self.max_iterations or (
+                    it >= self.iterations and (met or not capped)):
+                break  # done; or out of budget, unless a capped step is still catching up
             jac = kin.jacobian(points)  # (P, 3, nv)
             jp = jac.reshape(-1, self.nv) * self._point_w[:, None]
             h = jp.T @ jp
@@ -135,7 +160,8 @@ class FullSpaceRefinement:
             # combination of dq and the feasible 0 when the start is clean).
             step = jac @ dq  # (P, 3) point motion, metres
             motion = float(np.sqrt(np.einsum("ij,ij->i", step, step).max()))
-            if motion > self.max_point_step:
+            capped = motion > self.max_point_step
+            if capped:
                 dq *= self.max_point_step / motion
             q = self._integrate(q, dq)
             result.iterations = it + 1

@@ -249,6 +249,7 @@ class TopologyIK:
                  n_topology: int | None = None, max_step: float = 0.6,
                  tolerance: float = 1e-4, use_tree: bool | None = None,
                  contacts: bool = True, clearance: float = 0.002, floor_clearance: float = 0.0,
+                 margin: float = 0.1, start_depth: float | None = 0.01,
                  refine_iterations: int = 3) -> None:
         if len(db) == 0:
             raise DatabaseError("the motion database is empty")
@@ -287,16 +288,18 @@ class TopologyIK:
         self._kin_search = NearestSearch(self._vectors, use_tree=use_tree)
         self._topo_search = NearestSearch(topo, use_tree=use_tree)
         self.contacts = bool(contacts)
+        self.start_depth = start_depth
         self._refinement: FullSpaceRefinement | None = None
         if self.contacts:
             ch = self.character
             lo, hi = np.full(ch.nv, -np.inf), np.full(ch.nv, np.inf)
             lo[ch.hinge_dof], hi[ch.hinge_dof] = ch.ranges[:, 0], ch.ranges[:, 1]
             self._refinement = FullSpaceRefinement(
-                self._kin, ContactConstraints(db.scene, clearance=clearance,
+                self._kin, ContactConstraints(db.scene, margin=margin, clearance=clearance,
                                               floor_clearance=floor_clearance),
                 lo, hi, iterations=refine_iterations, tolerance=tolerance)
         self.last_result: StepResult | None = None
+        self._state: tuple[np.ndarray, np.ndarray] | None = None  # (last output, its latent)
 
     # -------------------------------------------------------------- public
     def step(self, pose: np.ndarray, targets: Targets) -> np.ndarray:
@@ -309,6 +312,12 @@ class TopologyIK:
         ch = self.character
         pose = ch.check_pose(pose)
         names, tpos, tidx = self._parse_targets(targets)
+        output = pose  # where the refinement starts: the caller's (last clean) posture
+        if self._state is not None and np.array_equal(pose, self._state[0]):
+            # The usual loop passes back the last output: the latent iterations continue
+            # from the last *latent* posture, so the data prior evolves as in the paper and
+            # the contact projection never feeds back into it.
+            pose = self._state[1]
         frame = self._frame_of(pose)
         x_in = pose_to_vector(self._unplace(pose, frame))
         points_in = self._kin.forward(pose)
@@ -378,12 +387,15 @@ class TopologyIK:
             current = clipped
             result.iterations = it + 1
         if self._refinement is not None:
-            refined = self._refinement.solve(pose, current, tidx, tpos)
+            latent_pose = current
+            refined = self._refinement.solve(output, current, tidx, tpos,
+                                             start_at_prior_within=self.start_depth)
             current = refined.qpos
             result.active_contacts = refined.active_pairs
             result.min_distance = refined.min_distance
             result.target_given_up = refined.target_given_up
             result.refine_iterations = refined.iterations
+            self._state = (current.copy(), latent_pose)
             converged = False
         if not converged:
             points = self._kin.forward(current)

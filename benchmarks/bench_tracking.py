@@ -1,0 +1,209 @@
+"""Tracking benchmark: held-out real CMU clips followed frame after frame at 30 fps.
+
+    python benchmarks/bench_tracking.py [--frames N] [--out benchmarks/results/tracking.json]
+
+A database is built from some CMU clips; other clips are held out. For each held-out clip,
+the five end effectors (head, hands, feet) of its retargeted frames are the targets, one
+frame after another, as an editor or a tracker would feed them; each solver starts at the
+clip's first frame and takes its own output as the next input. Measured per method:
+
+- penetrating frames: self-penetration deeper than 1 cm (the independent audit), among the
+  frames whose source posture is itself clean;
+- end-effector error: distance of the five end effectors to their targets, mean and median
+  over all frames and effectors (mm);
+- mean joint error: mean distance of every joint position to the source's (cm);
+- frame time: median ms per frame (one core).
+
+Methods: topology and CH05, each with and without contact constraints, and mink (a generic
+differential IK, no data) with a posture task, configuration limits and collision-avoidance
+limits between the limbs and the trunk and between the legs, 3 solves a frame (mink is in
+the ``bench`` extra; its row is skipped when it is not installed).
+
+Held-out clips: two like the database (another clip of a database subject's exercise or
+dance) and four unlike it (golf, a hop-and-stop dance, a walk, a pirouette).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"  # "on one core"
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from topoik_robot import Character, ContactAudit, MotionDatabase  # noqa: E402
+from topoik_robot._atomic import write_json  # noqa: E402
+from topoik_robot.motions.retarget import retarget_file  # noqa: E402
+from topoik_robot.solver import SOLVERS  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+CMU = REPO.parent / "shared" / "data" / "cmu" / "asfamc"
+EFFECTORS = ("head", "lhand", "rhand", "lfoot", "rfoot")
+TRAIN = ["13_29", "13_31", "13_17", "19_15", "143_35", "135_06", "02_07", "02_01", "93_04",
+         "05_01", "06_02", "10_01", "118_01", "124_01", "64_05", "09_06"]
+HELD_LIKE = ["13_30", "93_05"]
+HELD_UNLIKE = ["64_01", "131_04", "07_05", "05_11"]
+METHODS = ("topology", "kinematic", "topology-paper", "kinematic-paper")
+
+
+def amc(name: str) -> Path:
+    subject = name.split("_")[0]
+    return CMU / subject / f"{name}.amc"
+
+
+def load_clip(name: str, ch: Character, frames: int) -> np.ndarray:
+    """The retargeted clip at 30 fps (every 4th frame of 120 fps), at most ``frames``."""
+    return retarget_file(amc(name), ch, subsample=4).poses[:frames]
+
+
+class MinkTracker:
+    """mink with five position tasks, a posture task toward the previous output,
+    configuration limits and collision avoidance (limbs-trunk, leg-leg), 3 solves a frame."""
+
+    def __init__(self, model, solves: int = 3) -> None:
+        import mink
+
+        self.mink = mink
+        self.model = model
+        self.config = mink.Configuration(model)
+        self.tasks = [mink.FrameTask(s, "site", position_cost=1.0, orientation_cost=0.0)
+                      for s in EFFECTORS]
+        self.posture = mink.PostureTask(model, cost=1e-2)
+        names = [model.geom(g).name for g in range(model.ngeom)]
+        trunk = [n for n in names if n.startswith(("root_", "lowerback_", "upperback_",
+                                                    "thorax_", "lowerneck_", "upperneck_",
+                                                    "head_"))]
+        arm = ("humerus", "radius", "wrist", "hand")
+        leg = ("femur", "tibia", "foot", "toes")
+        limbs = [n for n in names if any(k in n for k in arm + leg)]
+        left = [n for n in names if n.startswith("l") and any(k in n for k in leg)]
+        right = [n for n in names if n.startswith("r") and any(k in n for k in leg)
+                 and not n.startswith("root")]
+        pairs = [(limbs, trunk), (left, right)]
+        self.limits = [mink.ConfigurationLimit(model),
+                       mink.CollisionAvoidanceLimit(model, pairs,
+                                                    minimum_distance_from_collisions=0.002,
+                                                    collision_detection_distance=0.05)]
+        self.n_pairs = len(self.limits[1].geom_id_pairs)
+        self.solves = solves
+        self.dt = 0.01
+
+    def step(self, pose: np.ndarray, targets: dict[str, np.ndarray]) -> np.ndarray:
+        mink = self.mink
+        self.config.update(pose)
+        self.posture.set_target(pose)
+        for task in self.tasks:
+            task.set_target(mink.SE3.from_translation(targets[task.frame_name]))
+        for _ in range(self.solves):
+            vel = mink.solve_ik(self.config, [*self.tasks, self.posture], self.dt, "daqp",
+                                damping=1e-3, limits=self.limits)
+            self.config.integrate_inplace(vel, self.dt)
+        return self.config.q.copy()
+
+
+def track(step, clip: np.ndarray, ch: Character) -> tuple[np.ndarray, np.ndarray]:
+    """Follow the clip's end effectors; returns outputs (T, nq) and frame times (T,) s."""
+    idx = [ch.point_index(e) for e in EFFECTORS]
+    truth_points = ch.points_batch(clip)
+    pose = clip[0].copy()
+    out = np.empty_like(clip)
+    times = np.empty(len(clip))
+    for t in range(len(clip)):
+        targets = dict(zip(EFFECTORS, truth_points[t, idx], strict=True))
+        t0 = time.perf_counter()
+        pose = step(pose, targets)
+        times[t] = time.perf_counter() - t0
+        out[t] = pose
+    return out, times
+
+
+def measure(out: np.ndarray, clip: np.ndarray, times: np.ndarray, clean: np.ndarray,
+            audit: ContactAudit, ch: Character) -> dict:
+    idx = [ch.point_index(e) for e in EFFECTORS]
+    p_out, p_true = ch.points_batch(out), ch.points_batch(clip)
+    eff = np.linalg.norm(p_out[:, idx] - p_true[:, idx], axis=2)
+    joint = np.linalg.norm(p_out - p_true, axis=2).mean(axis=1)
+    pen = np.array([not audit.check(q, 0.01).ok for q in out])
+    return {"frames": int(len(clip)), "clean_source_frames": int(clean.sum()),
+            "penetrating_clean": int((pen & clean).sum()),
+            "penetrating_all": int(pen.sum()),
+            "eff_sum_m": float(eff.sum()), "eff_n": int(eff.size),
+            "eff_all": eff.ravel().tolist(),
+            "joint_sum_m": float(joint.sum()),
+            "time_s": times.tolist()}
+
+
+def summarize(rows: list[dict]) -> dict:
+    clean = sum(r["clean_source_frames"] for r in rows)
+    eff = np.concatenate([r["eff_all"] for r in rows])
+    times = np.concatenate([r["time_s"] for r in rows])
+    frames = sum(r["frames"] for r in rows)
+    return {"penetrating_clean_pct": 100.0 * sum(r["penetrating_clean"] for r in rows) / max(clean, 1),
+            "eff_mean_mm": 1e3 * float(eff.mean()), "eff_median_mm": 1e3 * float(np.median(eff)),
+            "eff_p99_mm": 1e3 * float(np.percentile(eff, 99)),
+            "joint_mean_cm": 1e2 * sum(r["joint_sum_m"] for r in rows) / frames,
+            "ms_median": 1e3 * float(np.median(times)), "ms_p90": 1e3 * float(np.percentile(times, 90))}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=300, help="frames per held-out clip (30 fps)")
+    parser.add_argument("--methods", default=",".join(METHODS) + ",mink")
+    parser.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "tracking.json"))
+    args = parser.parse_args()
+    if not CMU.is_dir():
+        print(f"CMU mocap not found at {CMU}; nothing to measure")
+        return 1
+    ch = Character()
+    audit = ContactAudit("basic")
+    t0 = time.perf_counter()
+    db = MotionDatabase.from_mocap([amc(n) for n in TRAIN], ch, subsample=4, progress=False)
+    print(f"database: {len(db)} postures from {len(TRAIN)} clips ({time.perf_counter() - t0:.1f} s)")
+    methods = args.methods.split(",")
+    steppers = {}
+    for name in methods:
+        if name == "mink":
+            try:
+                steppers[name] = MinkTracker(audit.model).step
+            except ImportError:
+                print("mink is not installed (pip install -e '.[bench]'): its row is skipped")
+        else:
+            steppers[name] = SOLVERS[name](db).step
+    per_clip: dict[str, dict[str, dict]] = {}
+    for clip_name in HELD_LIKE + HELD_UNLIKE:
+        clip = load_clip(clip_name, ch, args.frames)
+        clean = np.array([audit.check(q, 0.01).ok for q in clip])
+        per_clip[clip_name] = {}
+        for name, step in steppers.items():
+            out, times = track(step, clip, ch)
+            per_clip[clip_name][name] = measure(out, clip, times, clean, audit, ch)
+            s = summarize([per_clip[clip_name][name]])
+            print(f"  {clip_name:7s} {name:16s} pen {s['penetrating_clean_pct']:5.1f} %  eff "
+                  f"{s['eff_mean_mm']:6.1f} mm (med {s['eff_median_mm']:5.2f})  joint "
+                  f"{s['joint_mean_cm']:5.2f} cm  {s['ms_median']:5.2f} ms", flush=True)
+    results: dict = {"database_size": len(db), "train": TRAIN, "held_like": HELD_LIKE,
+                     "held_unlike": HELD_UNLIKE, "frames_per_clip": args.frames,
+                     "methods": {}, "per_clip": {}}
+    print(f"\n{'method':16s} {'pen. frames':>11s} {'eff mean':>9s} {'eff med':>8s} "
+          f"{'joint':>7s} {'ms med':>7s} {'ms p90':>7s}")
+    for name in steppers:
+        s = summarize([per_clip[c][name] for c in per_clip])
+        results["methods"][name] = s
+        print(f"{name:16s} {s['penetrating_clean_pct']:10.2f}% {s['eff_mean_mm']:7.2f}mm "
+              f"{s['eff_median_mm']:6.2f}mm {s['joint_mean_cm']:5.2f}cm {s['ms_median']:6.2f} "
+              f"{s['ms_p90']:6.2f}")
+    for c in per_clip:
+        results["per_clip"][c] = {n: {k: v for k, v in summarize([per_clip[c][n]]).items()}
+                                  for n in steppers}
+    write_json(args.out, results)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
