@@ -8,7 +8,8 @@ frame after another, as an editor or a tracker would feed them; each solver star
 clip's first frame and takes its own output as the next input. Measured per method:
 
 - penetrating frames: self-penetration deeper than 1 cm (the independent audit), among the
-  frames whose source posture is itself clean;
+  frames whose source posture is itself clean; feet deeper than 1 cm in the floor are
+  counted apart;
 - end-effector error: distance of the five end effectors to their targets, mean and median
   over all frames and effectors (mm);
 - mean joint error: mean distance of every joint position to the source's (cm);
@@ -50,6 +51,7 @@ TRAIN = ["13_29", "13_31", "13_17", "19_15", "143_35", "135_06", "02_07", "02_01
 HELD_LIKE = ["13_30", "93_05"]
 HELD_UNLIKE = ["64_01", "131_04", "07_05", "05_11"]
 METHODS = ("topology", "kinematic", "topology-paper", "kinematic-paper")
+SOLVER_OPTIONS: dict = {}
 
 
 def amc(name: str) -> Path:
@@ -85,7 +87,18 @@ class MinkTracker:
         left = [n for n in names if n.startswith("l") and any(k in n for k in leg)]
         right = [n for n in names if n.startswith("r") and any(k in n for k in leg)
                  and not n.startswith("root")]
-        pairs = [(limbs, trunk), (left, right)]
+        # mink checks parent-child, weld and contype filters but not the MJCF's
+        # <contact><exclude> list: drop those pairs (they always touch by design)
+        excluded = {int(s) for s in model.exclude_signature}
+        body = {n: int(model.geom_bodyid[g]) for g, n in enumerate(names)}
+
+        def allowed(a: str, b: str) -> bool:
+            b1, b2 = sorted((body[a], body[b]))
+            return a != b and (b1 << 16) + b2 not in excluded
+
+        feet = [n for n in names if any(k in n for k in ("foot", "toes"))]
+        pairs = [([a], [b]) for group1, group2 in ((limbs, trunk), (left, right), (feet, ["floor"]))
+                 for a in group1 for b in group2 if allowed(a, b)]
         self.limits = [mink.ConfigurationLimit(model),
                        mink.CollisionAvoidanceLimit(model, pairs,
                                                     minimum_distance_from_collisions=0.002,
@@ -129,10 +142,12 @@ def measure(out: np.ndarray, clip: np.ndarray, times: np.ndarray, clean: np.ndar
     p_out, p_true = ch.points_batch(out), ch.points_batch(clip)
     eff = np.linalg.norm(p_out[:, idx] - p_true[:, idx], axis=2)
     joint = np.linalg.norm(p_out - p_true, axis=2).mean(axis=1)
-    pen = np.array([not audit.check(q, 0.01).ok for q in out])
+    reports = [audit.check(q, 0.01) for q in out]
+    pen = np.array([any(p.kind != "floor" for p in r.penetrations) for r in reports])
+    floor = np.array([bool(r.of_kind("floor")) for r in reports])
     return {"frames": int(len(clip)), "clean_source_frames": int(clean.sum()),
             "penetrating_clean": int((pen & clean).sum()),
-            "penetrating_all": int(pen.sum()),
+            "penetrating_all": int(pen.sum()), "floor_frames": int(floor.sum()),
             "eff_sum_m": float(eff.sum()), "eff_n": int(eff.size),
             "eff_all": eff.ravel().tolist(),
             "joint_sum_m": float(joint.sum()),
@@ -145,6 +160,7 @@ def summarize(rows: list[dict]) -> dict:
     times = np.concatenate([r["time_s"] for r in rows])
     frames = sum(r["frames"] for r in rows)
     return {"penetrating_clean_pct": 100.0 * sum(r["penetrating_clean"] for r in rows) / max(clean, 1),
+            "floor_pct": 100.0 * sum(r["floor_frames"] for r in rows) / frames,
             "eff_mean_mm": 1e3 * float(eff.mean()), "eff_median_mm": 1e3 * float(np.median(eff)),
             "eff_p99_mm": 1e3 * float(np.percentile(eff, 99)),
             "joint_mean_cm": 1e2 * sum(r["joint_sum_m"] for r in rows) / frames,
@@ -156,7 +172,12 @@ def main() -> int:
     parser.add_argument("--frames", type=int, default=300, help="frames per held-out clip (30 fps)")
     parser.add_argument("--methods", default=",".join(METHODS) + ",mink")
     parser.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "tracking.json"))
+    parser.add_argument("--option", action="append", default=[],
+                        help="solver option NAME=VALUE (e.g. continuity=1), for experiments")
     args = parser.parse_args()
+    for opt in args.option:
+        key, value = opt.split("=", 1)
+        SOLVER_OPTIONS[key] = float(value)
     if not CMU.is_dir():
         print(f"CMU mocap not found at {CMU}; nothing to measure")
         return 1
@@ -174,11 +195,12 @@ def main() -> int:
             except ImportError:
                 print("mink is not installed (pip install -e '.[bench]'): its row is skipped")
         else:
-            steppers[name] = SOLVERS[name](db).step
+            steppers[name] = SOLVERS[name](db, **SOLVER_OPTIONS).step
     per_clip: dict[str, dict[str, dict]] = {}
     for clip_name in HELD_LIKE + HELD_UNLIKE:
         clip = load_clip(clip_name, ch, args.frames)
-        clean = np.array([audit.check(q, 0.01).ok for q in clip])
+        clean = np.array([not any(p.kind != "floor" for p in audit.check(q, 0.01).penetrations)
+                          for q in clip])
         per_clip[clip_name] = {}
         for name, step in steppers.items():
             out, times = track(step, clip, ch)

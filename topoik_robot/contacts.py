@@ -204,6 +204,6 @@ def resolve_contacts(constraints: ContactConstraints, qpos: np.ndarray, *,
     q = result.qpos
     rows = constraints.compute(q)
     displacement = float(np.linalg.norm(kin.forward(q) - kin.forward(q0), axis=1).max())
-    ok = rows.min_slack >= -refine.active_tol and displacement <= max_displacement
+    ok = rows.min_slack >= -refine.slack_tol and displacement <= max_displacement
     return ResolveResult(qpos=q, moved=result.iterations > 0, ok=bool(ok),
                          displacement=displacement, min_distance=rows.min_distance)

@@ -75,14 +75,16 @@ class FullSpaceRefinement:
     - ``rho``: metres of displacement that one radian of a hinge costs in the prior.
     - ``target_weight``: weight of the positional constraints relative to the prior.
     - ``trust``: largest change of one dof per iteration (rad or m).
-    - ``tolerance``: a target counts as met within this (m).
+    - ``tolerance``: a target counts as met within this (m); ``slack_tol``: a posture counts
+      as clean when no pair is more than this below its clearance (m; the linearization
+      leaves a fraction of a millimetre).
     - ``point_weights`` (P,): weight of each point in the prior term (default 1).
     """
 
     def __init__(self, kinematics: Kinematics, contacts: ContactConstraints | None,
                  lo: np.ndarray, hi: np.ndarray, *, iterations: int = 3, rho: float = 0.02,
                  max_iterations: int = 10, target_weight: float = 1e3, trust: float = 0.25,
-                 tolerance: float = 1e-4,
+                 tolerance: float = 5e-4, slack_tol: float = 1e-3,
                  active_tol: float = 1e-4, point_weights: np.ndarray | None = None) -> None:
         self.kin = kinematics
         self.contacts = contacts
@@ -94,6 +96,7 @@ class FullSpaceRefinement:
         self.trust = float(trust)
         self.tolerance = float(tolerance)
         self.active_tol = float(active_tol)
+        self.slack_tol = float(slack_tol)
         self.max_point_step = 0.5 * contacts.margin if contacts is not None else np.inf
         self._lo = np.asarray(lo, dtype=float)
         self._hi = np.asarray(hi, dtype=float)
@@ -139,8 +142,8 @@ class FullSpaceRefinement:
                 rows = self.contacts.compute(q) if self.contacts is not None else None
             err = target_pos - points[target_idx]
             met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
-            clean = rows is None or rows.min_slack >= -self.active_tol
-            if (met and clean and self._at_prior(q, prior)) or it == self.max_iterations or (
+            clean = rows is None or rows.min_slack >= -self.slack_tol
+            if (met and clean and (it > 0 or self._at_prior(q, prior))) or it == self.max_iterations or (
                     it >= self.iterations and (met or not capped)):
                 break  # done; or out of budget, unless a capped step is still catching up
             jac = kin.jacobian(points)  # (P, 3, nv)

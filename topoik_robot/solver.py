@@ -297,7 +297,7 @@ class TopologyIK:
             self._refinement = FullSpaceRefinement(
                 self._kin, ContactConstraints(db.scene, margin=margin, clearance=clearance,
                                               floor_clearance=floor_clearance),
-                lo, hi, iterations=refine_iterations, tolerance=tolerance)
+                lo, hi, iterations=refine_iterations)
         self.last_result: StepResult | None = None
         self._state: tuple[np.ndarray, np.ndarray] | None = None  # (last output, its latent)
 
