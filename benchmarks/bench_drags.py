@@ -8,10 +8,10 @@ hold the scene's usual joints (feet; on the ladder also the left hand and head),
 the right hand over 60 frames to where it is a few frames later in the same motion
 primitive (5-30 cm away), through the positions it has in the database's records of the
 frames between (piecewise linear between them), so the targets follow a recorded path.
-Each frame of both methods is audited in MuJoCo (self and object penetration deeper than
-1 cm). On the ladder, in nearly half of the penetrating frames of both methods the
-gripping hand's palm box is 11-16 mm inside a rung: a box cannot wrap round a rung the
-way fingers do.
+Each frame of every method (topology and CH05, with and without contact constraints) is
+audited in MuJoCo (self and object penetration deeper than 1 cm). Also measured: the mean
+target error, the share of frames more than 1 cm off a target ("stuck": a contact holds
+the posture back) and the mean point acceleration (smoothness).
 """
 
 from __future__ import annotations
@@ -27,11 +27,11 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from topoik_robot import ContactAudit, KinematicIK, MotionDatabase, TopologyIK  # noqa: E402
+from topoik_robot import ContactAudit, MotionDatabase  # noqa: E402
 from topoik_robot._atomic import write_json  # noqa: E402
+from topoik_robot.solver import SOLVERS  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
 
 HOLD = {"basic": ["lfoot", "rfoot"], "chair": ["lfoot", "rfoot"],
         "ladder": ["lfoot", "rfoot", "lhand", "head"]}
@@ -67,35 +67,43 @@ def recorded_path(db: MotionDatabase, i: int, j: int, joint: str, frames: int) -
     return np.stack([np.interp(u, np.arange(len(pts)), pts[:, c]) for c in range(3)], axis=1)
 
 
-def run_kind(kind: str, trials: int, seed: int) -> dict:
+def run_kind(kind: str, trials: int, seed: int, methods: list[str]) -> dict:
     db = MotionDatabase.default(kind)
     ch = db.character
     audit = ContactAudit(kind)
     joint = "rhand"
     out = {"db_size": len(db), "trials": 0}
-    per_trial = {"topology": [], "kinematic": []}
+    per_trial: dict[str, dict[str, list]] = {m: {"bad": [], "err": [], "stuck": [], "jerk": []}
+                                             for m in methods}
     pairs = trial_pairs(db, trials, joint, seed)
     for i, j in pairs:
         start = db.poses[i]
         path = recorded_path(db, i, j, joint, FRAMES)
         held = {h: ch.site_position(start, h) for h in HOLD[kind]}
-        for name, cls in (("topology", TopologyIK), ("kinematic", KinematicIK)):
-            ik = cls(db)
+        for name in methods:
+            ik = SOLVERS[name](db)
             q = start.copy()
-            bad = 0
+            bad, errs, motion = 0, [], []
             for f in range(FRAMES):
                 q = ik.step(q, {**held, joint: path[f]})
                 report = audit.check(q)
                 bad += any(p.kind in ("self", "object") for p in report.penetrations)
-            per_trial[name].append(bad)
+                errs.append(ik.last_result.max_residual)
+                motion.append(ch.points(q))
+            acc = np.diff(np.array(motion), n=2, axis=0)  # (F-2, P, 3), metres per frame^2
+            rec = per_trial[name]
+            rec["bad"].append(bad)
+            rec["err"].append(float(np.mean(errs)))
+            rec["stuck"].append(int(np.sum(np.array(errs) > 0.01)))
+            rec["jerk"].append(float(np.linalg.norm(acc, axis=2).mean()))
     out["trials"] = len(pairs)
-    for name, bad in per_trial.items():
-        bad = np.array(bad)
+    for name, rec in per_trial.items():
+        bad = np.array(rec["bad"])
         out[name] = {"penetrating_frame_rate": float(bad.sum() / (FRAMES * max(len(bad), 1))),
-                     "trials_with_penetration": int((bad > 0).sum())}
-    t, k = np.array(per_trial["topology"]), np.array(per_trial["kinematic"])
-    out["topology_better"] = int((t < k).sum())
-    out["kinematic_better"] = int((t > k).sum())
+                     "trials_with_penetration": int((bad > 0).sum()),
+                     "mean_target_error_m": float(np.mean(rec["err"])),
+                     "stuck_frame_rate": float(np.sum(rec["stuck"]) / (FRAMES * max(len(bad), 1))),
+                     "mean_acceleration_m": float(np.mean(rec["jerk"]))}
     return out
 
 
@@ -104,18 +112,22 @@ def main() -> int:
     parser.add_argument("--trials", type=int, default=60)
     parser.add_argument("--kinds", nargs="+", default=["basic", "chair", "ladder"])
     parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--methods", default=",".join(SOLVERS))
     parser.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "drags.json"))
     args = parser.parse_args()
     results = {}
+    methods = args.methods.split(",")
     for kind in args.kinds:
-        r = run_kind(kind, args.trials, args.seed)
+        r = run_kind(kind, args.trials, args.seed, methods)
         results[kind] = r
-        print(f"{kind:7s} DB {r['db_size']:5d}, {r['trials']} drags: penetrating frames "
-              f"topology {100 * r['topology']['penetrating_frame_rate']:.1f} % "
-              f"({r['topology']['trials_with_penetration']} drags), CH05 "
-              f"{100 * r['kinematic']['penetrating_frame_rate']:.1f} % "
-              f"({r['kinematic']['trials_with_penetration']} drags); fewer with topology in "
-              f"{r['topology_better']}, more in {r['kinematic_better']}", flush=True)
+        print(f"{kind:7s} DB {r['db_size']:5d}, {r['trials']} drags, {FRAMES} frames each")
+        for m in methods:
+            x = r[m]
+            print(f"  {m:16s} penetrating frames {100 * x['penetrating_frame_rate']:5.2f} % "
+                  f"({x['trials_with_penetration']:2d} drags)  target error "
+                  f"{1e3 * x['mean_target_error_m']:6.2f} mm  stuck (>1 cm) "
+                  f"{100 * x['stuck_frame_rate']:5.2f} %  acceleration "
+                  f"{1e3 * x['mean_acceleration_m']:5.2f} mm/frame^2", flush=True)
     write_json(args.out, results)
     return 0
 

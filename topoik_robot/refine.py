@@ -61,6 +61,7 @@ class RefineResult:
     target_given_up: bool = False
     residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     soft_contacts: bool = False  # the hard QP was infeasible; contacts were softened
+    reverted: bool = False  # the last step ended inside something: the last clean iterate
 
 
 class FullSpaceRefinement:
@@ -77,14 +78,15 @@ class FullSpaceRefinement:
     - ``trust``: largest change of one dof per iteration (rad or m).
     - ``tolerance``: a target counts as met within this (m); ``slack_tol``: a posture counts
       as clean when no pair is more than this below its clearance (m; the linearization
-      leaves a fraction of a millimetre).
+      leaves a fraction of a millimetre); ``revert_tol``: a result more than this below a
+      clearance (m) falls back to the last clean iterate, or to ``start``.
     - ``point_weights`` (P,): weight of each point in the prior term (default 1).
     """
 
     def __init__(self, kinematics: Kinematics, contacts: ContactConstraints | None,
                  lo: np.ndarray, hi: np.ndarray, *, iterations: int = 3, rho: float = 0.02,
                  max_iterations: int = 10, target_weight: float = 1e3, trust: float = 0.25,
-                 tolerance: float = 5e-4, slack_tol: float = 1e-3,
+                 tolerance: float = 5e-4, slack_tol: float = 1e-3, revert_tol: float = 5e-3,
                  active_tol: float = 1e-4, point_weights: np.ndarray | None = None) -> None:
         self.kin = kinematics
         self.contacts = contacts
@@ -97,6 +99,7 @@ class FullSpaceRefinement:
         self.tolerance = float(tolerance)
         self.active_tol = float(active_tol)
         self.slack_tol = float(slack_tol)
+        self.revert_tol = float(revert_tol)
         self.max_point_step = 0.5 * contacts.margin if contacts is not None else np.inf
         self._lo = np.asarray(lo, dtype=float)
         self._hi = np.asarray(hi, dtype=float)
@@ -124,6 +127,7 @@ class FullSpaceRefinement:
         prior_points = kin.forward(prior)
         prior_hinges = prior[self._hinge_qpos]
         q = np.array(start, dtype=float)
+        q_start_unused = None  # the caller's start, when the refinement starts at the prior
         rows = None
         if start_at_prior_within is not None and self.contacts is not None:
             rows = self.contacts.compute(prior)
@@ -131,11 +135,13 @@ class FullSpaceRefinement:
             err_start = np.abs(kin.forward(start)[target_idx] - target_pos).max(initial=0.0)
             if rows.min_slack >= -start_at_prior_within and err_prior <= err_start:
                 q = np.array(prior, dtype=float)
+                q_start_unused = np.array(start, dtype=float)
             else:
                 rows = None
         result = RefineResult(qpos=q)
         w2 = self.target_weight ** 2
         capped = False
+        best = None  # (min slack capped at 0, qpos, rows, target error) of an iterate
         for it in range(self.max_iterations + 1):
             points = kin.forward(q)
             if it > 0 or rows is None:
@@ -143,9 +149,13 @@ class FullSpaceRefinement:
             err = target_pos - points[target_idx]
             met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
             clean = rows is None or rows.min_slack >= -self.slack_tol
+            slack = rows.min_slack if rows is not None else np.inf
+            if clean or best is None or slack > best[0]:
+                best = (min(slack, 0.0), q, rows, err)  # the latest clean, else least deep
             if (met and clean and (it > 0 or self._at_prior(q, prior))) or it == self.max_iterations or (
-                    it >= self.iterations and (met or not capped)):
-                break  # done; or out of budget, unless a capped step is still catching up
+                    it >= self.iterations and clean and (met or not capped)):
+                # done; or out of budget, unless still inside something or catching up
+                break
             jac = kin.jacobian(points)  # (P, 3, nv)
             jp = jac.reshape(-1, self.nv) * self._point_w[:, None]
             h = jp.T @ jp
@@ -170,6 +180,19 @@ class FullSpaceRefinement:
             result.iterations = it + 1
             if motion < 1e-5 and clean:  # converged: the QP no longer moves the posture
                 break
+        deep = rows is not None and rows.min_slack < -self.revert_tol
+        if deep and q_start_unused is not None:
+            rows_s = self.contacts.compute(q_start_unused)  # the caller's posture, unchanged
+            if rows_s.min_slack > best[0]:
+                pts = kin.forward(q_start_unused)
+                best = (min(rows_s.min_slack, 0.0), q_start_unused, rows_s,
+                        target_pos - pts[target_idx])
+        if deep and best[0] > rows.min_slack:
+            # A step whose linearization failed (a box turning a new corner into a chair
+            # leg) ended inside something: fall back to the last clean iterate, or to the
+            # least deep one.
+            _, q, rows, err = best
+            result.reverted = True
         result.qpos = q
         result.residuals = np.sqrt(np.einsum("ij,ij->i", err, err))
         if rows is not None and len(rows):
