@@ -105,3 +105,17 @@ def test_unknown_names_and_bad_model(character, tmp_path):
     broken.write_text("<mujoco><worldbody><body>")
     with pytest.raises(ModelError, match="broken.xml"):
         Character(broken)
+
+
+def test_zero_root_quaternion_is_a_pose_error(character):
+    import warnings
+
+    bad = character.standing_pose()
+    bad[3:7] = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning on the way to the typed error
+        with pytest.raises(PoseError, match="zero root quaternion"):
+            character.points(bad)
+        batch = np.stack([character.standing_pose(), bad])
+        with pytest.raises(PoseError, match="of pose 1"):
+            character.points_batch(batch)

@@ -7,10 +7,18 @@ import numpy as np
 from .errors import PoseError
 
 
-def as_poses(value: object, nq: int, *, batch: bool = False, what: str = "pose") -> np.ndarray:
-    """``value`` as float64 of shape (nq,) (or (B, nq) with ``batch``), all finite.
+#: Where the root free joint's quaternion (w x y z) sits in a pose.
+ROOT_QUAT = slice(3, 7)
+#: A root quaternion shorter than this has no direction: normalizing it would divide by ~0.
+MIN_QUAT_NORM = 1e-6
 
-    Raises :class:`PoseError` naming the problem (shape, non-numeric, first non-finite index).
+
+def as_poses(value: object, nq: int, *, batch: bool = False, what: str = "pose") -> np.ndarray:
+    """``value`` as float64 of shape (nq,) (or (B, nq) with ``batch``), all finite, with a
+    root quaternion ``qpos[3:7]`` that can be normalized (norm >= 1e-6).
+
+    Raises :class:`PoseError` naming the problem (shape, non-numeric, first non-finite index,
+    zero quaternion).
     """
     try:
         q = np.asarray(value, dtype=float)
@@ -25,4 +33,11 @@ def as_poses(value: object, nq: int, *, batch: bool = False, what: str = "pose")
         bad = np.argwhere(~finite)[0]
         where = f"qpos[{bad[-1]}]" + (f" of pose {bad[0]}" if batch else "")
         raise PoseError(f"{what} has a non-finite value at {where}")
+    if nq >= ROOT_QUAT.stop:
+        norms = np.linalg.norm(np.atleast_2d(q)[:, ROOT_QUAT], axis=1)
+        if norms.min(initial=np.inf) < MIN_QUAT_NORM:
+            i = int(np.argmin(norms))
+            of = f" of pose {i}" if batch else ""
+            raise PoseError(f"{what} has a zero root quaternion qpos[3:7]{of} (norm "
+                            f"{norms[i]:.3g}); it must be a rotation (w x y z), e.g. 1 0 0 0")
     return q

@@ -22,10 +22,6 @@ DEMO_FRAMES = 120  # half the full 240: the drags are still slow enough to follo
 DEFAULT_DEMO_DIR = "topoik-demo"
 
 
-def _methods(choice: str) -> tuple[str, ...]:
-    return ("topology", "kinematic") if choice == "both" else (choice,)
-
-
 def _progress(enabled: bool):
     if not enabled:
         return None
@@ -43,29 +39,31 @@ def _progress(enabled: bool):
 
 def _write_table(out: Path, reports: list[dict[str, Any]]) -> None:
     from ._atomic import atomic_write_text
+    from ._output import check_output_dir
     from .scenario import table2
 
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_dir(out).mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "table2.md", "# Table 2, reproduced (plus penetration columns)\n\n"
                       + table2(reports, markdown=True) + "\n")
     atomic_write_text(out / "summary.json", json.dumps({"scenarios": reports}, indent=2) + "\n")
 
 
 def _run_many(paths: list[Path], out: Path | None, args: argparse.Namespace,
-              frames: int | None, nested: bool = True) -> list[dict[str, Any]]:
+              frames: int | None, methods: tuple[str, ...] | None,
+              nested: bool = True) -> list[dict[str, Any]]:
     """Run scenarios; results go into ``out/<scenario>/`` (``nested``) or ``out`` itself for
     a single scenario."""
     from .scenario import run_and_write, summary_table
 
+    chatty = not args.json and not args.quiet
     reports = []
     for path in paths:
-        if not args.json:
+        if chatty:
             print(f"== {path.stem}", file=sys.stderr)
         target = None if out is None else (out if len(paths) == 1 and not nested else out / path.stem)
-        rep = run_and_write(path, target,
-                            methods=_methods(args.method), tolerance=args.tolerance,
+        rep = run_and_write(path, target, methods=methods, tolerance=args.tolerance,
                             frames=frames, pictures=not args.no_pictures,
-                            progress=_progress(not args.json and not args.quiet))
+                            progress=_progress(chatty), scene=getattr(args, "scene", None))
         reports.append(rep)
         if not args.json and not args.quiet:
             print(summary_table(rep))
@@ -82,13 +80,23 @@ def _exit_code(args: argparse.Namespace, reports: list[dict[str, Any]]) -> int:
 
 
 def _audit(args: argparse.Namespace) -> int:
-    from .errors import ScenarioError
-    from .scenario import list_scenarios, resolve_scenario_path, scenarios_dir, table2
+    from ._output import check_output_dir
+    from .errors import ScenarioError, UsageError
+    from .motion_file import is_motion_path
+    from .scenario import (list_scenarios, resolve_methods, resolve_scenario_path,
+                           scenarios_dir, table2)
 
     if args.all == bool(args.scenario):
-        print("topoik audit: give one SCENARIO file or --all", file=sys.stderr)
-        return 2
-    out = Path(args.out) if args.out else None
+        raise UsageError("audit: give one SCENARIO file, a MOTION.npz, or --all")
+    motion = bool(args.scenario) and is_motion_path(args.scenario)
+    if motion and (args.method is not None or args.frames is not None):
+        raise UsageError("audit: --method and --frames apply to scenarios, not to a "
+                         "motion file")
+    if args.scene is not None and not motion:
+        raise UsageError("audit: --scene applies to a MOTION.npz; a scenario names "
+                         "its own scene")
+    methods = None if motion else resolve_methods(args.method or "both")
+    out = check_output_dir(args.out) if args.out else None  # before the work, not after
     if args.all:
         folder = Path(args.dir) if args.dir else scenarios_dir()
         paths = list_scenarios(folder)
@@ -96,7 +104,7 @@ def _audit(args: argparse.Namespace) -> int:
             raise ScenarioError(f"no scenario files (*.toml) in {folder}")
     else:
         paths = [resolve_scenario_path(args.scenario)]
-    reports = _run_many(paths, out, args, args.frames, nested=args.all)
+    reports = _run_many(paths, out, args, args.frames, methods, nested=args.all)
     if out is not None and args.all:
         _write_table(out, reports)
     if args.json:
@@ -113,14 +121,16 @@ def _audit(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from .scenario import list_scenarios, table2
 
-    out = Path(args.out)
+    from ._output import check_output_dir
+    from .scenario import resolve_methods
+
+    out = check_output_dir(args.out)
     start = time.perf_counter()
-    if not args.json:
+    if not args.json and not args.quiet:
         print(f"topoik demo: {args.frames}-frame versions of the four audits of the paper's "
               f"section 7, on the embedded default databases; writing to {out}/",
               file=sys.stderr)
-    args.method = "both"
-    reports = _run_many(list_scenarios(), out, args, args.frames)
+    reports = _run_many(list_scenarios(), out, args, args.frames, resolve_methods("both"))
     _write_table(out, reports)
     elapsed = time.perf_counter() - start
     if args.json:
@@ -148,21 +158,29 @@ def _common(p: argparse.ArgumentParser) -> None:
 def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     """Add ``audit`` and ``demo`` to the ``topoik`` command."""
     audit = subparsers.add_parser(
-        "audit", help="run a scenario with both methods and audit every frame in MuJoCo",
+        "audit", help="run a scenario (or check a motion file) and audit every frame in MuJoCo",
         description="Drive the topology-aware solver and the CH05 baseline along a scenario's "
                     "targets (sim/scenarios/*.toml) and audit every frame with MuJoCo contact "
-                    "checks (self, object; floor reported separately). With --out writes "
-                    "report.json, frames.csv, motion_<method>.npz, penetration.png and "
-                    "frames/*.png into DIR.")
-    audit.add_argument("scenario", nargs="?", help="scenario TOML file, or a packaged "
-                       "scenario's name (basic, ladder, chair_setup1, chair_setup2)")
+                    "checks (self, object; floor reported separately). Given a MOTION.npz "
+                    "(an editor export, or a motion_<method>.npz an audit wrote) it audits "
+                    "that motion's frames in --scene. With --out writes report.json, "
+                    "frames.csv, motion_<method>.npz (scenarios), penetration.png and "
+                    "frames/*.png into DIR. File formats: docs/formats.md.")
+    audit.add_argument("scenario", nargs="?", metavar="SCENARIO|MOTION.npz",
+                       help="scenario TOML file, a packaged scenario's name (basic, ladder, "
+                       "chair_setup1, chair_setup2), or a motion .npz (key 'qpos')")
+    audit.add_argument("--scene", default=None, metavar="SCENE",
+                       help="with a MOTION.npz: basic, chair, ladder or an MJCF file "
+                            "(default: the scene the file names)")
     audit.add_argument("--all", action="store_true",
                        help="run every packaged scenario and print the paper's Table 2")
     audit.add_argument("--dir", help=argparse.SUPPRESS)  # --all over another folder
     audit.add_argument("--out", metavar="DIR", help="write the results into DIR "
                        "(with --all: one sub-folder per scenario, plus table2.md)")
-    audit.add_argument("--method", choices=("topology", "kinematic", "both"), default="both",
-                       help="which solver(s) to run (default both)")
+    audit.add_argument("--method", default=None, metavar="NAME",
+                       help="solver(s) to run: a name of topoik_robot.solver.SOLVERS "
+                            "(topology, kinematic, ...), several joined by commas, 'both' "
+                            "(topology and kinematic, the default) or 'all'")
     audit.add_argument("--frames", type=int, default=None, metavar="N",
                        help="resample the keyframed paths to N frames (default: the file's)")
     audit.add_argument("--fail-on-penetration", action="store_true",

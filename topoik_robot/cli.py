@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import sys
 from collections.abc import Sequence
 
-from .errors import TopoIKError
+from .errors import TopoIKError, UsageError, error_line
 
 # Modules that add their own sub-commands: ``add_subcommands(subparsers)``.
 _COMMAND_MODULES = (
@@ -45,11 +46,43 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line usage errors in the project's error format (exit status 2)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        sys.stderr.write(error_line(f"{self.prog}: {message} (see {self.prog} --help)") + "\n")
+        sys.exit(2)
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import PackageNotFoundError, version
+
+        return version("topoik-robot")
+    except PackageNotFoundError:  # a checkout on PYTHONPATH, not installed
+        from . import __version__
+
+        return __version__
+
+
+def _leaf_parsers(parser: argparse.ArgumentParser):
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield parser
+    for action in subs:
+        for sub in dict.fromkeys(action.choices.values()):  # aliases share a parser
+            yield from _leaf_parsers(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="topoik",
-        description="Topology-aware data-driven IK for a MuJoCo humanoid, with contact audits.",
+        description="Topology-aware data-driven IK for a MuJoCo humanoid, with contact audits. "
+                    "File formats: docs/formats.md.",
     )
+    parser.add_argument("--version", action="version", version=f"topoik {_version()}")
+    parser.add_argument("-q", "--quiet", action="store_true", dest="quiet_all",
+                        help="print nothing but errors (also after the command: topoik CMD -q)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     info = sub.add_parser("info", help="print the model, its joints, sites and curves",
                           description="Print the humanoid model: joints, ranges, sites, curves.")
@@ -64,27 +97,52 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         module.add_subcommands(sub)
+    for leaf in _leaf_parsers(parser):
+        if leaf is not parser and "-q" not in leaf._option_string_actions:
+            leaf.add_argument("-q", "--quiet", action="store_true",
+                              help="print nothing but errors")
     return parser
 
 
+def _fail(exc: BaseException, code: int) -> int:
+    print(error_line(exc), file=sys.stderr)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``topoik`` command; returns the exit status.
+
+    0 done; 1 bad input or a file that cannot be read or written (one line on stderr,
+    ``topoik: error: ...``); 2 usage; 3 and up as the command documents; 130 interrupted.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    quiet = args.quiet_all or getattr(args, "quiet", False)
+    args.quiet = quiet
+    stdout = sys.stdout
     try:
-        return int(args.func(args) or 0)
+        with open(os.devnull, "w") if quiet else contextlib.nullcontext() as sink:
+            if sink is not None:
+                sys.stdout = sink
+            return int(args.func(args) or 0)
+    except UsageError as exc:
+        return _fail(exc, 2)
     except TopoIKError as exc:
-        print(f"topoik: error: {exc}", file=sys.stderr)
-        return 1
+        return _fail(exc, 1)
+    except OSError as exc:  # a file the command could not read or write: still one line
+        if isinstance(exc, BrokenPipeError):  # `topoik info | head`: the reader left
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            return 0
+        return _fail(exc, 1)
     except KeyboardInterrupt:
         print("topoik: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # e.g. `topoik info | head`: the reader left, not an error
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
+    finally:
+        sys.stdout = stdout
 
 
 if __name__ == "__main__":

@@ -35,10 +35,9 @@ import mujoco
 import numpy as np
 
 from ._atomic import save_npz
-from .audit import AuditReport, ContactAudit
+from .audit import SCENES, AuditReport, ContactAudit
 from .character import END_EFFECTORS
-from .errors import TopoIKError
-from .scenario import METHODS
+from .errors import EditorError
 from .solver import SOLVERS, TopologyIK
 
 if TYPE_CHECKING:
@@ -55,11 +54,26 @@ FREE_RGBA = np.array([0.6, 0.6, 0.65, 0.35])
 DRAGGED_RGBA = np.array([0.2, 0.5, 1.0, 0.85])
 
 
-class EditorError(TopoIKError, ValueError):
-    """Bad editor input: an unknown handle or method, a malformed script, nothing to export."""
-
-
 # ----------------------------------------------------------------------------- helpers
+def check_database_fits(db: MotionDatabase, scene: str | Path, source: object = "the database",
+                        audit: ContactAudit | None = None) -> None:
+    """Refuse a database built for another scene (its poses sit relative to another object:
+    a basic database in the chair scene starts 10 cm inside the chair) or another humanoid.
+
+    Raises :class:`EditorError` naming the database, its scene and the scene asked for.
+    """
+    scene = str(scene)
+    if scene in SCENES and db.scene != scene:
+        raise EditorError(f"{source} was built for scene {db.scene!r}, not {scene!r}: its "
+                          f"postures would not fit the {scene} scene; use the {scene} "
+                          f"database (default) or --scene {db.scene}")
+    audit_nq = (audit or ContactAudit(scene)).nq
+    if db.nq != audit_nq:
+        raise EditorError(f"{source} has poses of {db.nq} values, scene {scene!r} needs "
+                          f"{audit_nq}")
+
+
+
 def qpos_map(src: mujoco.MjModel, dst: mujoco.MjModel) -> np.ndarray:
     """Index array ``idx`` with ``dst_qpos[idx] = src_qpos`` by joint name.
 
@@ -164,8 +178,8 @@ class PostureEditor:
                  fps: float = 30.0, pose: np.ndarray | None = None,
                  pinned: Sequence[str] = ("lfoot", "rfoot"), reach_tolerance: float = 0.01,
                  max_undo: int = 100, solver_options: Mapping[str, Any] | None = None) -> None:
-        if method not in METHODS:
-            raise EditorError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
+        if method not in SOLVERS:
+            raise EditorError(f"unknown method {method!r}; known: {', '.join(SOLVERS)}")
         if int(audit_every) != audit_every or audit_every < 1:
             raise EditorError(f"audit_every must be an integer >= 1, got {audit_every!r}")
         if not (math.isfinite(fps) and fps > 0):
@@ -174,6 +188,7 @@ class PostureEditor:
         self.character = db.character
         self.scene = str(scene if scene is not None else db.scene)
         self.audit = ContactAudit(self.scene)
+        check_database_fits(db, self.scene, audit=self.audit)
         self.tolerance = float(tolerance)
         self.audit_every = int(audit_every)
         self.fps = float(fps)
@@ -355,8 +370,8 @@ class PostureEditor:
 
     def set_method(self, method: str) -> None:
         """Switch solver: ``"topology"`` or ``"kinematic"`` (CH05), to compare live."""
-        if method not in METHODS:
-            raise EditorError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
+        if method not in SOLVERS:
+            raise EditorError(f"unknown method {method!r}; known: {', '.join(SOLVERS)}")
         if method == self.method:
             return
         self.push_undo()
@@ -366,7 +381,15 @@ class PostureEditor:
         self.messages.append(f"method: {method}")
 
     def toggle_method(self) -> str:
-        self.set_method("kinematic" if self.method == "topology" else "topology")
+        """Topology-aware <-> CH05, keeping a name's suffix (``topology-paper`` <->
+        ``kinematic-paper``) when both exist; else the next method of SOLVERS."""
+        a, b = "topology", "kinematic"
+        m = self.method
+        other = b + m[len(a):] if m.startswith(a) else a + m[len(b):] if m.startswith(b) else ""
+        if other not in SOLVERS:
+            names = list(SOLVERS)
+            other = names[(names.index(m) + 1) % len(names)]
+        self.set_method(other)
         return self.method
 
     def scene_pose(self, pose: np.ndarray | None = None) -> np.ndarray:
@@ -644,7 +667,7 @@ def parse_script(data: Mapping[str, Any], path: str = "<script>") -> Script:
             if action in ("pin", "release", "toggle") and handle is None:
                 raise EditorError(f"{where}: action {action!r} needs a handle")
             method = e.get("method")
-            if method is not None and method not in METHODS:
+            if method is not None and method not in SOLVERS:
                 raise EditorError(f"{where}.method: unknown method {method!r}")
             if "to" in e or "by" in e:
                 raise EditorError(f"{where}: an action entry cannot also move (to/by)")

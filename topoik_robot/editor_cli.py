@@ -11,9 +11,6 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
-
-from .scenario import METHODS
 
 SCENES = ("basic", "chair", "ladder")
 
@@ -43,24 +40,37 @@ script (--script FILE, TOML), entries run in order:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ._output import check_output_dir
     from .database import MotionDatabase
-    from .editor import PostureEditor, load_script
+    from .editor import PostureEditor, check_database_fits, load_script
     from .editor_viewer import EditorShell, write_summary
+    from .errors import EditorError, error_line
+    from .solver import SOLVERS
 
-    script = load_script(args.script) if args.script else None  # fail early on bad input
+    # Everything a user can get wrong is checked before the window opens.
+    script = load_script(args.script) if args.script else None
     if args.duration is not None and not args.duration > 0:
-        print("topoik edit: error: --duration must be > 0", file=sys.stderr)
-        return 1
+        raise EditorError(f"--duration must be > 0, got {args.duration}")
+    if args.method not in SOLVERS:
+        raise EditorError(f"unknown method {args.method!r}; known: {', '.join(SOLVERS)}")
+    out = check_output_dir(args.out)
+    if args.summary:
+        from ._output import check_output_file
+
+        check_output_file(args.summary, "--summary")
+    db = MotionDatabase.load(args.db) if args.db else None
+    if db is not None:
+        check_database_fits(db, args.scene or db.scene, args.db)
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY") \
             and sys.platform.startswith("linux"):
-        print("topoik edit: error: no display (DISPLAY is unset); run it on a desktop or "
-              "under a virtual one: xvfb-run -a topoik edit ...", file=sys.stderr)
+        print(error_line("edit: no display (DISPLAY is unset); run it on a desktop or under "
+                         "a virtual one: xvfb-run -a topoik edit ..."), file=sys.stderr)
         return 3
-    db = MotionDatabase.load(args.db) if args.db else MotionDatabase.default(args.scene or "basic")
+    if db is None:
+        db = MotionDatabase.default(args.scene or "basic")
     editor = PostureEditor(db, args.scene, method=args.method,
                            audit_every=args.audit_every, tolerance=args.tolerance,
                            fps=args.fps)
-    out = Path(args.out)
     shell = EditorShell(editor, script=script, duration=args.duration, out_dir=out,
                         loop_fps=args.fps, show_ui=args.ui, shadows=args.shadows)
     if args.record:
@@ -69,7 +79,7 @@ def _run(args: argparse.Namespace) -> int:
         summary = shell.run()
     except Exception as exc:  # GL/GLFW failures surface as plain exceptions
         if "GLFW" in str(exc) or "display" in str(exc).lower() or "GL" in type(exc).__name__:
-            print(f"topoik edit: error: the viewer could not start: {exc}", file=sys.stderr)
+            print(error_line(f"edit: the viewer could not start: {exc}"), file=sys.stderr)
             return 3
         raise
     print(f"topoik edit: {summary.frames} frames in {summary.wall_time:.1f} s "
@@ -94,8 +104,9 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="scene and its embedded database (default: the --db's scene, or basic)")
     p.add_argument("--db", metavar="PATH", help="motion database file (default: the "
                    "embedded database of the scene)")
-    p.add_argument("--method", choices=METHODS, default="topology",
-                   help="solver at the start (default: topology; M switches)")
+    p.add_argument("--method", default="topology", metavar="NAME",
+                   help="solver at the start: a name of topoik_robot.solver.SOLVERS, e.g. "
+                        "topology or kinematic (default: topology; M switches)")
     p.add_argument("--duration", type=float, metavar="SECONDS",
                    help="close the editor after this many seconds")
     p.add_argument("--script", metavar="FILE", help="TOML script of handle moves (see below); "
@@ -117,19 +128,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .errors import TopoIKError
+    """``python -m topoik_robot.editor_cli edit ...``: the same as ``topoik edit ...``."""
+    from .cli import main as topoik_main
 
-    parser = argparse.ArgumentParser(prog="topoik")
-    add_subcommands(parser.add_subparsers(dest="command", metavar="COMMAND"))
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
-    try:
-        return int(args.func(args))
-    except TopoIKError as exc:
-        print(f"topoik: error: {exc}", file=sys.stderr)
-        return 1
+    return topoik_main(argv)
 
 
 if __name__ == "__main__":

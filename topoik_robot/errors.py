@@ -6,9 +6,22 @@ message names the offending thing (file and line, joint, key, servo id, ...).
 
 from __future__ import annotations
 
+#: The one prefix of every error line the ``topoik`` command prints.
+ERROR_PREFIX = "topoik: error: "
+
+
+def error_line(problem: object) -> str:
+    """``problem`` as the single line the command prints on stderr: prefixed, no newlines."""
+    text = " ".join(str(problem).split()) or type(problem).__name__
+    return ERROR_PREFIX + text
+
 
 class TopoIKError(Exception):
     """Base class of every error raised by topoik_robot."""
+
+
+class UsageError(TopoIKError):
+    """The command line is malformed (exit status 2, as argparse's own usage errors)."""
 
 
 class ModelError(TopoIKError):
@@ -51,3 +64,24 @@ class ScenarioError(TopoIKError, ValueError):
 
 class ServoError(TopoIKError):
     """A servo map is invalid, or the servo bus reported a fault that could not be recovered."""
+
+
+class SolverError(TopoIKError, ValueError):
+    """A solver setting is out of range (``k``, ``latent_dim``, a weight) or unknown."""
+
+
+class MotionError(TopoIKError, ValueError):
+    """A motion ``.npz`` (``qpos`` (T, nq), ``fps``) is damaged or unusable; names file and frame."""
+
+
+class EditorError(TopoIKError, ValueError):
+    """Bad editor input: an unknown handle or method, a malformed script, nothing to export,
+    a database that does not fit the scene."""
+
+
+class RenderError(TopoIKError, RuntimeError):
+    """Offscreen rendering or plotting is unavailable or failed."""
+
+
+class OutputError(TopoIKError, OSError):
+    """An output path cannot be written (not a folder, no permission, read-only)."""

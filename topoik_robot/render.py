@@ -25,7 +25,7 @@ import numpy as np
 
 from ._atomic import atomic_write
 from .audit import AuditReport, ContactAudit
-from .errors import TopoIKError
+from .errors import RenderError
 
 #: Colours (RGBA, 0-1) as in the paper's figures.
 METHOD_COLOURS: dict[str, tuple[float, float, float, float]] = {
@@ -35,10 +35,6 @@ METHOD_COLOURS: dict[str, tuple[float, float, float, float]] = {
 COLLISION_RGBA = (0.95, 0.05, 0.05, 1.0)
 TARGET_RGBA = (0.1, 0.85, 0.2, 0.85)
 METHOD_LABELS = {"topology": "topology-aware (ours)", "kinematic": "CH05 baseline"}
-
-
-class RenderError(TopoIKError, RuntimeError):
-    """Offscreen rendering or plotting is unavailable or failed."""
 
 
 @dataclass

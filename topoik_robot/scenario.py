@@ -53,19 +53,19 @@ import re
 import time
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._atomic import atomic_write_text, save_npz
+from ._output import staged_dir
 from ._resources import data_path
 from .audit import SCENES, AuditReport, ContactAudit, MotionAudit
 from .character import Character
 from .errors import ScenarioError, TopoIKError
 
-METHODS = ("topology", "kinematic")  # the keys of solver.SOLVERS, without importing it
 DATABASES = ("basic", "chair", "ladder")
 DEFAULT_TOLERANCE = 0.01
 
@@ -131,11 +131,7 @@ class Scenario:
             return self
         if int(frames) != frames or frames < 2:
             raise ScenarioError(f"frames must be an integer >= 2, got {frames!r}")
-        import copy
-
-        s = copy.copy(self)
-        s.frames = int(frames)
-        return s
+        return replace(self, frames=int(frames))
 
 
 # ----------------------------------------------------------------------------- parsing
@@ -502,7 +498,7 @@ class MethodRun:
 
     method: str
     qpos: np.ndarray  # (T, nq)
-    times: np.ndarray  # (T,) seconds per frame (TopologyIK.step's own timing)
+    times: np.ndarray | None  # (T,) seconds per frame (the step's own timing); None: a file
     residuals: dict[str, np.ndarray]  # joint -> (T,) metres
     fallback: np.ndarray  # (T,) bool: the damped null-space solve was used
     audit: MotionAudit
@@ -511,39 +507,75 @@ class MethodRun:
 @dataclass
 class ScenarioRun:
     scenario: Scenario
-    db_size: int
+    db_size: int | None  # None: a motion file's audit, no database
     pose0: np.ndarray
     targets: dict[str, np.ndarray]
     runs: dict[str, MethodRun]
     wall_time: float = 0.0
 
 
-def make_solver(method: str, db, settings: Mapping[str, Any]):
+def method_names() -> tuple[str, ...]:
+    """Every method by name: the keys of :data:`topoik_robot.solver.SOLVERS` (imported here,
+    on first use, so the command line starts without the solver)."""
     from .solver import SOLVERS
 
-    if method not in METHODS:
-        raise ScenarioError(f"unknown method {method!r}; known: {', '.join(METHODS)}")
-    cls = SOLVERS[method]
-    kw = dict(settings)
-    args = {k: kw.pop(k) for k in ("k", "latent_dim", "iterations") if k in kw}
+    return tuple(SOLVERS)
+
+
+#: ``--method`` words that name several methods: "both" is the paper's comparison.
+METHOD_GROUPS = {"both": ("topology", "kinematic")}
+
+
+def resolve_methods(choice: str | Sequence[str] | None) -> tuple[str, ...]:
+    """Method names from ``"all"``, ``"both"``, a name, or comma-separated names.
+
+    Raises :class:`~topoik_robot.errors.SolverError` for an unknown name.
+    """
+    from .errors import SolverError
+
+    known = method_names()
+    if choice is None or choice == "all":
+        return known
+    words = choice.split(",") if isinstance(choice, str) else list(choice)
+    out: list[str] = []
+    for w in (w.strip() for w in words):
+        for name in METHOD_GROUPS.get(w, (w,)):
+            if name not in known:
+                raise SolverError(f"unknown method {name!r}; known: {', '.join(known)}, "
+                                  f"{', '.join(METHOD_GROUPS)} or all")
+            if name not in out:
+                out.append(name)
+    if not out:
+        raise SolverError(f"no method given; known: {', '.join(known)}")
+    return tuple(out)
+
+
+def make_solver(method: str, db, settings: Mapping[str, Any]):
+    """``SOLVERS[method](db, **settings)``; bad settings raise ScenarioError."""
+    from .solver import SOLVERS
+
+    (method,) = resolve_methods([method])
     try:
-        return cls(db, **args, **kw)
-    except ValueError as exc:
+        return SOLVERS[method](db, **settings)
+    except (TypeError, ValueError) as exc:
         raise ScenarioError(f"invalid solver settings {dict(settings)}: {exc}") from None
 
 
-def run_scenario(scenario: Scenario, methods: Sequence[str] = METHODS, *,
+def run_scenario(scenario: Scenario, methods: Sequence[str] | None = None, *,
                  tolerance: float | None = None, frames: int | None = None, db=None,
                  progress: Callable[[str, int, int], None] | None = None) -> ScenarioRun:
     """Drive each method along the scenario's targets and audit every frame.
 
-    ``tolerance`` (m) and ``frames`` override the file's values; ``db`` a preloaded database.
+    ``methods``: names of :data:`~topoik_robot.solver.SOLVERS` (default: every one);
+    ``tolerance`` (m) and ``frames`` override the file's values on a copy (``scenario``
+    itself is left as it is); ``db`` a preloaded database.
     """
+    methods = resolve_methods(methods)
     scenario = scenario.with_frames(frames)
     if tolerance is not None:
         if not (math.isfinite(tolerance) and tolerance >= 0):
             raise ScenarioError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
-        scenario.tolerance = float(tolerance)
+        scenario = replace(scenario, tolerance=float(tolerance))
     t_start = time.perf_counter()
     db = db if db is not None else load_database(scenario)
     character = db.character
@@ -574,6 +606,44 @@ def run_scenario(scenario: Scenario, methods: Sequence[str] = METHODS, *,
                                  audit=audit.check_many(qpos, scenario.tolerance))
     return ScenarioRun(scenario=scenario, db_size=len(db), pose0=pose0, targets=targets,
                        runs=runs, wall_time=time.perf_counter() - t_start)
+
+
+def motion_label(path: str | Path) -> str:
+    """The method column of a motion file: ``motion_topology.npz`` -> ``topology`` (as the
+    audit wrote it), anything else (an editor's ``motion_001.npz``) -> ``motion``."""
+    stem = Path(path).stem
+    rest = stem.removeprefix("motion_")
+    return rest if rest != stem and not rest.isdigit() and rest else "motion"
+
+
+def audit_motion(path: str | Path, scene: str | Path | None = None, *,
+                 tolerance: float | None = None) -> ScenarioRun:
+    """Audit every frame of a motion ``.npz`` in ``scene`` (basic, chair, ladder or an MJCF
+    path; default: the scene the file names). The run has no targets and no frame times."""
+    from .errors import MotionError
+    from .motion_file import read_motion
+
+    motion = read_motion(path)
+    scene = scene if scene is not None else motion.scene
+    if scene is None:
+        raise MotionError(f"{path}: the file names no scene; give --scene basic, chair, "
+                          f"ladder or an MJCF file")
+    tol = DEFAULT_TOLERANCE if tolerance is None else tolerance
+    if not (math.isfinite(tol) and tol >= 0):
+        raise ScenarioError(f"tolerance must be a finite number >= 0, got {tol!r}")
+    t_start = time.perf_counter()
+    audit = ContactAudit(scene)
+    T, nq = motion.qpos.shape
+    if nq != audit.nq:
+        raise MotionError(f"{path}: poses have {nq} values, scene {scene} needs {audit.nq}")
+    label = motion_label(path)
+    sc = Scenario(name=Path(path).stem, scene=str(scene), database="", frames=T,
+                  fps=motion.fps, tolerance=float(tol), path=Path(path))
+    run = MethodRun(method=label, qpos=motion.qpos, times=None, residuals={},
+                    fallback=np.zeros(T, dtype=bool),
+                    audit=audit.check_many(motion.qpos, float(tol)))
+    return ScenarioRun(scenario=sc, db_size=None, pose0=motion.qpos[0], targets={},
+                       runs={label: run}, wall_time=time.perf_counter() - t_start)
 
 
 # ----------------------------------------------------------------------------- report
@@ -612,7 +682,7 @@ def method_summary(run: ScenarioRun, method: str) -> dict[str, Any]:
     hold_err = (np.max(np.stack([r.residuals[j] for j in sc.hold]), axis=0) if sc.hold
                 else np.zeros(0))
     pen = so > 0
-    ms = 1000 * r.times
+    ms = None if r.times is None else 1000 * r.times
     return {
         "frames": len(frames),
         "db_size": run.db_size,
@@ -630,8 +700,8 @@ def method_summary(run: ScenarioRun, method: str) -> dict[str, Any]:
         "dragged_error_max": float(drag_err.max(initial=0.0)),
         "held_error_median": _pct(hold_err, 50),
         "held_error_p90": _pct(hold_err, 90),
-        "frame_time_median_ms": _pct(ms, 50),
-        "frame_time_p90_ms": _pct(ms, 90),
+        "frame_time_median_ms": None if ms is None else _pct(ms, 50),
+        "frame_time_p90_ms": None if ms is None else _pct(ms, 90),
         "fallback_frames": int(np.count_nonzero(r.fallback)),
     }
 
@@ -644,7 +714,8 @@ def build_report(run: ScenarioRun) -> dict[str, Any]:
         "description": sc.description,
         "file": _display_path(sc.path) if sc.path else None,
         "scene": sc.scene,
-        "database": sc.database,
+        "kind": "scenario" if run.db_size is not None else "motion",
+        "database": sc.database or None,
         "db_size": run.db_size,
         "frames": sc.frames,
         "fps": sc.fps,
@@ -677,7 +748,8 @@ def frames_csv(run: ScenarioRun) -> str:
                         f"{_frame_depths(rep, ('self',)):.5f}",
                         f"{_frame_depths(rep, ('object',)):.5f}",
                         f"{_frame_depths(rep, ('floor',)):.5f}", ";".join(pairs), f"{de:.5f}",
-                        f"{he:.5f}", f"{1000 * r.times[f]:.3f}", int(r.fallback[f])]
+                        f"{he:.5f}", "" if r.times is None else f"{1000 * r.times[f]:.3f}",
+                        int(r.fallback[f])]
                        + [f"{r.residuals[j][f]:.5f}" for j in joints])
     return buf.getvalue()
 
@@ -694,17 +766,29 @@ def key_frames(run: ScenarioRun, count: int = 4) -> list[int]:
 
 
 def write_outputs(run: ScenarioRun, out_dir: str | Path, *, report: dict | None = None,
-                  pictures: bool = True, n_key_frames: int = 4) -> dict[str, Any]:
-    """Write report.json, frames.csv, motion_<method>.npz, penetration.png and frames/*.png
-    into ``out_dir`` (each atomically). Returns the report."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    report = report if report is not None else build_report(run)
+                  pictures: bool = True, n_key_frames: int = 4,
+                  motions: bool = True) -> dict[str, Any]:
+    """Write report.json, frames.csv, motion_<method>.npz (with ``motions``),
+    penetration.png and frames/*.png into ``out_dir``. Returns the report.
+
+    The files are written into a temporary folder and moved into ``out_dir`` together once
+    all are done: an error (a bad path, a failed render) leaves ``out_dir`` as it was.
+    """
+    with staged_dir(out_dir) as out:
+        return _write_outputs(run, out, report if report is not None else build_report(run),
+                              pictures, n_key_frames, motions)
+
+
+def _write_outputs(run: ScenarioRun, out: Path, report: dict, pictures: bool,
+                   n_key_frames: int, motions: bool) -> dict[str, Any]:
     sc = run.scenario
-    for method, r in run.runs.items():
-        save_npz(out / f"motion_{method}.npz", qpos=r.qpos, fps=np.float64(sc.fps))
+    files = ["report.json", "frames.csv"]
+    if motions:
+        for method, r in run.runs.items():
+            save_npz(out / f"motion_{method}.npz", qpos=r.qpos, fps=np.float64(sc.fps),
+                     scene=np.str_(sc.scene))
+            files.append(f"motion_{method}.npz")
     atomic_write_text(out / "frames.csv", frames_csv(run))
-    files = ["report.json", "frames.csv"] + [f"motion_{m}.npz" for m in run.runs]
     if pictures:
         from . import render
 
@@ -731,9 +815,14 @@ def write_outputs(run: ScenarioRun, out_dir: str | Path, *, report: dict | None 
 
 
 # ----------------------------------------------------------------------------- tables
+def _ms(value: float | None) -> str:
+    return "      -" if value is None else f"{value:7.1f}"
+
+
 def summary_table(report: Mapping[str, Any]) -> str:
     """A plain-text table of one report, one row per method."""
-    rows = [f"{report['scenario']}: scene {report['scene']}, DB {report['db_size']} records, "
+    db = f"DB {report['db_size']} records" if report.get("db_size") is not None else "a motion file"
+    rows = [f"{report['scenario']}: scene {report['scene']}, {db}, "
             f"{report['frames']} frames, tolerance {1000 * report['tolerance']:g} mm",
             f"{'method':10s} {'pen.frames':>10s} {'max mm':>7s} {'mean mm':>7s} {'floor':>5s} "
             f"{'drag med mm':>11s} {'drag p90 mm':>11s} {'hold p90 mm':>11s} "
@@ -744,8 +833,8 @@ def summary_table(report: Mapping[str, Any]) -> str:
             f"{m:10s} {s['penetrating_frames']:>4d}/{s['frames']:<5d} {1000 * s['max_depth']:7.1f} "
             f"{1000 * s['mean_depth']:7.1f} {s['floor_frames']:5d} "
             f"{1000 * s['dragged_error_median']:11.1f} {1000 * s['dragged_error_p90']:11.1f} "
-            f"{1000 * s['held_error_p90']:11.1f} {s['frame_time_median_ms']:7.1f} "
-            f"{s['frame_time_p90_ms']:7.1f}  {pairs}")
+            f"{1000 * s['held_error_p90']:11.1f} {_ms(s['frame_time_median_ms'])} "
+            f"{_ms(s['frame_time_p90_ms'])}  {pairs}")
     return "\n".join(rows)
 
 
@@ -780,18 +869,37 @@ def table2(reports: Sequence[Mapping[str, Any]], markdown: bool = False) -> str:
 
 
 def run_and_write(path: str | Path, out_dir: str | Path | None, *,
-                  methods: Sequence[str] = METHODS, tolerance: float | None = None,
+                  methods: Sequence[str] | None = None, tolerance: float | None = None,
                   frames: int | None = None, pictures: bool = True,
-                  progress: Callable[[str, int, int], None] | None = None) -> dict[str, Any]:
-    """Load, run, report (and write into ``out_dir`` when given) one scenario file."""
-    scenario = load_scenario(resolve_scenario_path(path))
-    run = run_scenario(scenario, methods, tolerance=tolerance, frames=frames, progress=progress)
+                  progress: Callable[[str, int, int], None] | None = None,
+                  scene: str | Path | None = None) -> dict[str, Any]:
+    """Load, run, report (and write into ``out_dir`` when given) one scenario file, or
+    audit one motion ``.npz`` in ``scene`` (then ``methods`` and ``frames`` do not apply)."""
+    from .motion_file import is_motion_path
+
+    if is_motion_path(path):
+        run = audit_motion(path, scene, tolerance=tolerance)
+    else:
+        if scene is not None:
+            raise ScenarioError(f"{path}: a scenario names its own scene; --scene is for "
+                                "motion files")
+        scenario = load_scenario(resolve_scenario_path(path))
+        run = run_scenario(scenario, methods, tolerance=tolerance, frames=frames,
+                           progress=progress)
     report = build_report(run)
     if out_dir is not None:
-        report = write_outputs(run, out_dir, report=report, pictures=pictures)
+        report = write_outputs(run, out_dir, report=report, pictures=pictures,
+                               motions=run.db_size is not None)
     return report
 
 
-__all__ = ["METHODS", "Drag", "MethodRun", "Scenario", "ScenarioRun", "TopoIKError", "build_report",
-           "frames_csv", "list_scenarios", "load_scenario", "parse_scenario", "run_and_write",
-           "run_scenario", "scenarios_dir", "summary_table", "table2", "write_outputs"]
+__all__ = ["METHODS", "METHOD_GROUPS", "Drag", "audit_motion", "motion_label", "MethodRun", "Scenario", "ScenarioRun", "TopoIKError", "build_report",
+           "frames_csv", "list_scenarios", "load_scenario", "method_names", "parse_scenario", "resolve_methods",
+           "run_and_write", "run_scenario", "scenarios_dir", "summary_table", "table2", "write_outputs"]
+
+
+def __getattr__(name: str):
+    # METHODS reads SOLVERS on first use: importing this module does not import the solver.
+    if name == "METHODS":
+        return method_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

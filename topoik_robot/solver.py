@@ -50,7 +50,7 @@ from scipy.linalg import lapack
 if TYPE_CHECKING:
     from .database import MotionDatabase
 
-from .errors import DatabaseError, TargetError
+from .errors import DatabaseError, SolverError, TargetError
 from .gli import GLIPlan
 from .latent import LatentSpace, NearestSearch, nearest_in_subset
 from .posture import pose_to_vector, right_jacobian, vector_to_pose
@@ -304,10 +304,10 @@ class TopologyIK:
         for name, value, lo in (("k", k, 2), ("latent_dim", latent_dim, 1),
                                 ("iterations", iterations, 1)):
             if int(value) != value or value < lo:
-                raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+                raise SolverError(f"{name} must be an integer >= {lo}, got {value!r}")
         for name, value in (("w_t", w_t), ("w_m", w_m), ("w_s", w_s), ("max_step", max_step)):
             if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+                raise SolverError(f"{name} must be a finite number >= 0, got {value!r}")
         self.db = db
         self.character = db.character
         self.k = int(min(k, len(db)))
