@@ -60,3 +60,46 @@ def test_demo_writes_the_table_and_reports(tmp_path, capsys):
     for name in names:
         assert (out / name / "report.json").is_file()
         assert (out / name / "motion_topology.npz").is_file()
+
+
+def test_version(capsys):
+    from topoik_robot import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"topoik {__version__}"
+
+
+def test_quiet_prints_nothing_but_errors(capsys):
+    assert main(["-q", "info"]) == 0
+    assert main(["info", "-q"]) == 0
+    assert capsys.readouterr() == ("", "")
+    assert main(["-q", "audit", "moon.toml"]) == 1
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("topoik: error: ") and err.count("\n") == 1
+
+
+def test_usage_errors_are_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["audit", "--frames", "many"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("topoik: error: ") and err.count("\n") == 1 and "--frames" in err
+
+
+@pytest.mark.parametrize("kind", ["file", "below_file", "proc"])
+def test_bad_out_fails_before_the_work(kind, tmp_path, capsys, monkeypatch):
+    from topoik_robot import scenario
+
+    def no_work(*a, **k):
+        raise AssertionError("the run started before --out was checked")
+
+    monkeypatch.setattr(scenario, "run_scenario", no_work)
+    existing = tmp_path / "taken"
+    existing.write_text("mine")
+    out = {"file": existing, "below_file": existing / "sub", "proc": "/proc/topoik-out"}[kind]
+    assert main(["audit", "basic", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("topoik: error: --out") and err.count("\n") == 1
+    assert existing.read_text() == "mine" and sorted(tmp_path.iterdir()) == [existing]

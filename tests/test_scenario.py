@@ -13,12 +13,17 @@ import numpy as np
 import pytest
 
 from topoik_robot import audit_cli
-from topoik_robot.errors import ScenarioError
+from topoik_robot.errors import MotionError, ScenarioError, SolverError, UsageError
 from topoik_robot.scenario import (
     _line_of,
+    audit_motion,
     list_scenarios,
     load_scenario,
+    motion_label,
     parse_scenario,
+    resolve_methods,
+    run_and_write,
+    run_scenario,
     table2,
 )
 
@@ -160,7 +165,89 @@ def test_table2_lists_every_report():
 
 def test_cli_rejects_missing_scenario(tmp_path):
     args = _parser().parse_args(["audit"])
-    assert args.func(args) == 2
+    with pytest.raises(UsageError):
+        args.func(args)
     args = _parser().parse_args(["audit", str(tmp_path / "none.toml")])
     with pytest.raises(ScenarioError):
         args.func(args)
+
+
+def test_methods_come_from_solvers():
+    from topoik_robot import scenario
+    from topoik_robot.solver import SOLVERS
+
+    assert scenario.METHODS == tuple(SOLVERS) == resolve_methods("all")
+    assert resolve_methods("both") == ("topology", "kinematic")
+    assert resolve_methods("kinematic,topology,kinematic") == ("kinematic", "topology")
+    with pytest.raises(SolverError, match="moon"):
+        resolve_methods("topology,moon")
+
+
+def test_run_scenario_leaves_its_argument_alone():
+    sc = parse_scenario(GOOD)
+    run = run_scenario(sc, ["kinematic"], tolerance=0.02, frames=3)
+    assert (run.scenario.tolerance, run.scenario.frames) == (0.02, 3)
+    assert (sc.tolerance, sc.frames) == (0.01, 200)
+
+
+def _editor_export(path, qpos, scene="basic"):
+    """A motion as `topoik edit` exports it (E key): qpos, fps and the scene's name."""
+    np.savez(path, qpos=qpos, fps=np.float64(60.0), scene=np.str_(scene))
+    return path
+
+
+def test_audit_of_an_editor_export_writes_the_report(tmp_path, character):
+    pose = character.standing_pose()
+    inside = pose.copy()
+    inside[character.hinge_qpos[character.joint_index("rhumerus_rz")]] = 0.3  # upper arm swung into the trunk
+    motion = _editor_export(tmp_path / "motion_001.npz", np.stack([pose, inside, pose]))
+    out = tmp_path / "out"
+    report = run_and_write(motion, out, pictures=True)
+    assert report["kind"] == "motion" and report["scene"] == "basic"
+    assert report["frames"] == 3 and report["fps"] == 60.0
+    assert set(report["methods"]) == {"motion"}
+    assert {"report.json", "frames.csv", "penetration.png"} <= {p.name for p in out.iterdir()}
+    assert list((out / "frames").glob("frame_*.png"))
+    assert not list(out.glob("motion_*.npz"))  # the motion is the input: not written again
+    rows = list(csv.DictReader((out / "frames.csv").open()))
+    assert [r["frame"] for r in rows] == ["0", "1", "2"]
+    depths = audit_motion(motion).runs["motion"].audit.max_depth_per_frame
+    assert [int(r["penetrating"]) for r in rows] == [int(d > 0) for d in depths]
+
+
+def test_audit_motion_names_its_problems(tmp_path, character):
+    pose = character.standing_pose()
+    bad = np.stack([pose, pose, pose])
+    bad[2, 9] = np.nan
+    with pytest.raises(MotionError, match=r"nan\.npz.*frame 2"):
+        audit_motion(_editor_export(tmp_path / "nan.npz", bad))
+    np.savez(tmp_path / "noscene.npz", qpos=pose[None])
+    with pytest.raises(MotionError, match="--scene"):
+        audit_motion(tmp_path / "noscene.npz")
+    assert audit_motion(tmp_path / "noscene.npz", "chair").scenario.scene == "chair"
+    np.savez(tmp_path / "short.npz", qpos=pose[None, :50])
+    with pytest.raises(MotionError, match="50 values"):
+        audit_motion(tmp_path / "short.npz", "basic")
+    assert motion_label("motion_topology.npz") == "topology"
+    assert motion_label("motion_001.npz") == motion_label("walk.npz") == "motion"
+
+
+def test_failed_outputs_leave_nothing_behind(tmp_path, monkeypatch, character):
+    from topoik_robot import render
+
+    motion = _editor_export(tmp_path / "m.npz", character.standing_pose()[None])
+
+    def broken(*a, **k):
+        raise render.RenderError("no GL here")
+
+    monkeypatch.setattr(render, "plot_penetration", broken)
+    out = tmp_path / "out"
+    with pytest.raises(render.RenderError):
+        run_and_write(motion, out)
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
+    out.mkdir()
+    (out / "report.json").write_text("old")
+    with pytest.raises(render.RenderError):
+        run_and_write(motion, out)
+    assert [p.name for p in out.iterdir()] == ["report.json"]
+    assert (out / "report.json").read_text() == "old"

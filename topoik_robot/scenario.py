@@ -244,6 +244,9 @@ def load_scenario(path: str | Path, character: Character | None = None) -> Scena
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario file {path}: {exc}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a scenario (TOML text): it is not UTF-8 text; a "
+                            "motion .npz is audited with --scene") from None
     return parse_scenario(text, path, character)
 
 
@@ -695,11 +698,11 @@ def method_summary(run: ScenarioRun, method: str) -> dict[str, Any]:
         "floor_max_depth": float(floor_d.max(initial=0.0)),
         "worst_pairs": [{"pair": k, "frames": v[0], "max_depth": v[1], "kind": v[2]}
                         for k, v in worst],
-        "dragged_error_median": _pct(drag_err, 50),
-        "dragged_error_p90": _pct(drag_err, 90),
-        "dragged_error_max": float(drag_err.max(initial=0.0)),
-        "held_error_median": _pct(hold_err, 50),
-        "held_error_p90": _pct(hold_err, 90),
+        "dragged_error_median": _pct(drag_err, 50) if dragged else None,
+        "dragged_error_p90": _pct(drag_err, 90) if dragged else None,
+        "dragged_error_max": float(drag_err.max()) if dragged else None,
+        "held_error_median": _pct(hold_err, 50) if sc.hold else None,
+        "held_error_p90": _pct(hold_err, 90) if sc.hold else None,
         "frame_time_median_ms": None if ms is None else _pct(ms, 50),
         "frame_time_p90_ms": None if ms is None else _pct(ms, 90),
         "fallback_frames": int(np.count_nonzero(r.fallback)),
@@ -815,8 +818,9 @@ def _write_outputs(run: ScenarioRun, out: Path, report: dict, pictures: bool,
 
 
 # ----------------------------------------------------------------------------- tables
-def _ms(value: float | None) -> str:
-    return "      -" if value is None else f"{value:7.1f}"
+def _num(value: float | None, width: int, scale: float = 1.0) -> str:
+    """``scale * value`` with one decimal in ``width`` columns; "-" for a missing value."""
+    return f"{'-':>{width}s}" if value is None else f"{scale * value:{width}.1f}"
 
 
 def summary_table(report: Mapping[str, Any]) -> str:
@@ -832,9 +836,9 @@ def summary_table(report: Mapping[str, Any]) -> str:
         rows.append(
             f"{m:10s} {s['penetrating_frames']:>4d}/{s['frames']:<5d} {1000 * s['max_depth']:7.1f} "
             f"{1000 * s['mean_depth']:7.1f} {s['floor_frames']:5d} "
-            f"{1000 * s['dragged_error_median']:11.1f} {1000 * s['dragged_error_p90']:11.1f} "
-            f"{1000 * s['held_error_p90']:11.1f} {_ms(s['frame_time_median_ms'])} "
-            f"{_ms(s['frame_time_p90_ms'])}  {pairs}")
+            f"{_num(s['dragged_error_median'], 11, 1000)} {_num(s['dragged_error_p90'], 11, 1000)} "
+            f"{_num(s['held_error_p90'], 11, 1000)} {_num(s['frame_time_median_ms'], 7)} "
+            f"{_num(s['frame_time_p90_ms'], 7)}  {pairs}")
     return "\n".join(rows)
 
 
@@ -850,7 +854,7 @@ def table2(reports: Sequence[Mapping[str, Any]], markdown: bool = False) -> str:
         k = r["methods"].get("kinematic", {})
 
         def g(s, key, scale=1.0, fmt="{:.1f}"):
-            return fmt.format(scale * s[key]) if key in s else "-"
+            return fmt.format(scale * s[key]) if s.get(key) is not None else "-"
 
         body.append([r["scenario"], str(r["db_size"]), str(r["frames"]),
                      g(t, "frame_time_median_ms"), g(k, "frame_time_median_ms"),
