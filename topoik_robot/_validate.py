@@ -6,7 +6,6 @@ import numpy as np
 
 from .errors import PoseError
 
-
 #: Where the root free joint's quaternion (w x y z) sits in a pose.
 ROOT_QUAT = slice(3, 7)
 #: A root quaternion shorter than this has no direction: normalizing it would divide by ~0.

@@ -58,7 +58,7 @@ def _run_many(paths: list[Path], out: Path | None, args: argparse.Namespace,
     chatty = not args.json and not args.quiet
     reports = []
     for path in paths:
-        if chatty:
+        if chatty and len(paths) > 1:
             print(f"== {path.stem}", file=sys.stderr)
         target = None if out is None else (out if len(paths) == 1 and not nested else out / path.stem)
         rep = run_and_write(path, target, methods=methods, tolerance=args.tolerance,
@@ -83,8 +83,7 @@ def _audit(args: argparse.Namespace) -> int:
     from ._output import check_output_dir
     from .errors import ScenarioError, UsageError
     from .motion_file import is_motion_path
-    from .scenario import (list_scenarios, resolve_methods, resolve_scenario_path,
-                           scenarios_dir, table2)
+    from .scenario import list_scenarios, resolve_methods, resolve_scenario_path, scenarios_dir, table2
 
     if args.all == bool(args.scenario):
         raise UsageError("audit: give one SCENARIO file, a MOTION.npz, or --all")
@@ -119,10 +118,8 @@ def _audit(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from .scenario import list_scenarios, table2
-
     from ._output import check_output_dir
-    from .scenario import resolve_methods
+    from .scenario import list_scenarios, resolve_methods, table2
 
     out = check_output_dir(args.out)
     start = time.perf_counter()

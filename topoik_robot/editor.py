@@ -694,6 +694,10 @@ def load_script(path: str | Path) -> Script:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise EditorError(f"script file not found: {p}") from None
+    except OSError as exc:
+        raise EditorError(f"cannot read script file {p}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise EditorError(f"{p}: not a script: not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise EditorError(f"{p}: not valid TOML: {exc}") from None
     return parse_script(data, str(p))

@@ -897,9 +897,11 @@ def run_and_write(path: str | Path, out_dir: str | Path | None, *,
     return report
 
 
-__all__ = ["METHODS", "METHOD_GROUPS", "Drag", "audit_motion", "motion_label", "MethodRun", "Scenario", "ScenarioRun", "TopoIKError", "build_report",
-           "frames_csv", "list_scenarios", "load_scenario", "method_names", "parse_scenario", "resolve_methods",
-           "run_and_write", "run_scenario", "scenarios_dir", "summary_table", "table2", "write_outputs"]
+__all__ = ["Drag", "METHODS",  # noqa: F822 - METHODS: module __getattr__
+           "METHOD_GROUPS", "MethodRun", "Scenario", "ScenarioRun", "TopoIKError",
+           "audit_motion", "build_report", "frames_csv", "list_scenarios", "load_scenario",
+           "method_names", "motion_label", "parse_scenario", "resolve_methods", "run_and_write",
+           "run_scenario", "scenarios_dir", "summary_table", "table2", "write_outputs"]
 
 
 def __getattr__(name: str):
