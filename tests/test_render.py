@@ -77,3 +77,47 @@ def test_comparison_and_plot_files(setup, tmp_path):
                                    tmp_path / "pen.png", tolerance=0.01)
     assert plot.stat().st_size > 1000
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f", "pen.png"]
+
+
+def test_projection_lands_on_the_part(setup):
+    ch, audit, rdr = setup
+    q = ch.standing_pose()
+    ids = rdr.render(q, segmentation=True)
+    body_of = {n: rdr._body_names.index(n) for n in ("head", "lfoot")}
+    for name, body in body_of.items():
+        u, v = rdr.project(ch.site_position(q, name)[None], q)[0]
+        g = ids[int(v), int(u)]
+        assert g >= 0 and rdr.model.geom_bodyid[g] == body, name
+
+
+def test_camera_is_chosen_to_show_a_hand_behind_the_back(setup):
+    ch, audit, rdr = setup
+    q = ch.standing_pose()
+    for name, deg in (("rhumerus_rx", 40.0), ("rradius_rx", 100.0)):  # hand behind the back
+        q[ch.hinge_qpos[ch.joint_index(name)]] = np.deg2rad(deg)
+    hand = render.Interest(ch.site_position(q, "rhand"), frozenset({"rhand", "rwrist"}))
+    cam = render.choose_camera(rdr, [(q, [hand])], render.Camera(azimuth=0.0))
+    saved = rdr.camera
+    try:
+        seen = {}
+        for az in np.arange(0.0, 360.0, 30.0):
+            rdr.camera = render.Camera(lookat=cam.lookat, distance=cam.distance, azimuth=az)
+            seen[az] = bool(rdr.seen(q, [hand])[0])
+        assert not all(seen.values())  # from some sides the body hides the hand ...
+        assert seen[cam.azimuth]  # ... the chosen camera is not one of them
+    finally:
+        rdr.camera = saved
+
+
+def test_label_names_the_depth_and_the_path_is_drawn(setup):
+    ch, audit, rdr = setup
+    q = _crossed_legs(ch)
+    rep = audit.check(q)
+    depth = round(1000 * rep.max_depth)
+    assert render.method_label("kinematic", rep) == f"CH05 baseline, max penetration {depth} mm"
+    assert render.method_label("topology", audit.check(ch.standing_pose())) == \
+        "topology-aware (ours)"
+    path = np.array([ch.site_position(q, "rhand") + [0.3, -0.3 + 0.02 * i, 0.0] for i in range(30)])
+    plain = rdr.render(q)
+    drawn = rdr.render(q, paths=[path])
+    assert np.abs(drawn.astype(int) - plain).sum(axis=2).astype(bool).sum() > 100

@@ -31,10 +31,15 @@ from .errors import RenderError
 METHOD_COLOURS: dict[str, tuple[float, float, float, float]] = {
     "topology": (0.56, 0.36, 0.78, 1.0),  # purple: ours
     "kinematic": (0.93, 0.78, 0.18, 1.0),  # yellow: CH05
+    "topology-paper": (0.72, 0.58, 0.88, 1.0),  # lighter: the paper's method, no contacts
+    "kinematic-paper": (0.96, 0.87, 0.50, 1.0),
 }
 COLLISION_RGBA = (0.95, 0.05, 0.05, 1.0)
 TARGET_RGBA = (0.1, 0.85, 0.2, 0.85)
-METHOD_LABELS = {"topology": "topology-aware (ours)", "kinematic": "CH05 baseline"}
+PATH_RGBA = (0.1, 0.7, 0.2, 0.9)
+PATH_RADIUS = 0.006  # m: the drawn target path
+METHOD_LABELS = {"topology": "topology-aware (ours)", "kinematic": "CH05 baseline",
+                 "topology-paper": "topology-aware, paper", "kinematic-paper": "CH05, paper"}
 
 
 @dataclass
@@ -46,6 +51,28 @@ class Camera:
     distance: float = 3.0
     azimuth: float = 150.0
     elevation: float = -15.0
+
+    def frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Camera position (3,) and unit forward, right, up vectors (MuJoCo's free camera:
+        forward = (cos el cos az, cos el sin az, sin el), the eye ``distance`` behind
+        ``lookat``). Needs a ``lookat``."""
+        az, el = np.deg2rad(self.azimuth), np.deg2rad(self.elevation)
+        fwd = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        right = np.cross(fwd, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, fwd)
+        return np.asarray(self.lookat, dtype=float) - self.distance * fwd, fwd, right, up
+
+
+@dataclass
+class Interest:
+    """A point a picture must show (m): it counts as seen when its pixel shows one of the
+    ``bodies`` (or, with ``free``, no character part or object at all: a target in the air)."""
+
+    position: np.ndarray
+    bodies: frozenset[str]
+    weight: float = 1.0
+    free: bool = False
 
 
 def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Renderer:
@@ -115,12 +142,48 @@ class SceneRenderer:
         cam.elevation = c.elevation
         return cam
 
+    def project(self, points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+        """Pixel coordinates (N, 2) as (column, row) of world points (N, 3) in the pictures
+        of ``pose``; points behind the camera get NaN."""
+        cam = self._mjv_camera(pose)
+        c = Camera(lookat=tuple(cam.lookat), distance=cam.distance, azimuth=cam.azimuth,
+                   elevation=cam.elevation)
+        eye, fwd, right, up = c.frame()
+        h, w = self.size
+        f = 0.5 * h / np.tan(np.deg2rad(0.5 * self.model.vis.global_.fovy))
+        rel = np.atleast_2d(np.asarray(points, dtype=float)) - eye
+        z = rel @ fwd
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = np.stack([0.5 * w + f * (rel @ right) / z, 0.5 * h - f * (rel @ up) / z], axis=1)
+        uv[z <= 1e-6] = np.nan
+        return uv
+
+    def seen(self, pose: np.ndarray, interests: Sequence[Interest]) -> np.ndarray:
+        """Per interest: is it in the picture of ``pose`` and not hidden behind something?"""
+        if not interests:
+            return np.zeros(0, dtype=bool)
+        ids = self.render(pose, segmentation=True)
+        h, w = ids.shape
+        uv = self.project(np.array([i.position for i in interests]), pose)
+        out = np.zeros(len(interests), dtype=bool)
+        m = self.model
+        for k, (it, (u, v)) in enumerate(zip(interests, uv, strict=True)):
+            if not (np.isfinite(u) and 0 <= u < w and 0 <= v < h):
+                continue
+            g = int(ids[int(v), int(u)])
+            if g < 0 or m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
+                out[k] = it.free
+            else:
+                out[k] = self._body_names[m.geom_bodyid[g]] in it.bodies
+        return out
+
     def render(self, pose: np.ndarray, colour: Sequence[float] = METHOD_COLOURS["topology"],
                red_bodies: Iterable[str] = (), targets: Iterable[Sequence[float]] = (),
-               segmentation: bool = False) -> np.ndarray:
+               segmentation: bool = False, paths: Iterable[np.ndarray] = ()) -> np.ndarray:
         """Picture of one pose: character in ``colour``, ``red_bodies`` in red, targets as
-        green spheres. With ``segmentation`` returns the (H, W) geom id per pixel instead
-        (-1 for background and decorations)."""
+        green spheres, ``paths`` ((T, 3) target paths, m) as thin green lines. With
+        ``segmentation`` returns the (H, W) geom id per pixel instead (-1 for background
+        and decorations)."""
         pose = self.audit._check_pose(pose)
         m, d = self.model, self.data
         rgba = self._base_rgba.copy()
@@ -140,6 +203,8 @@ class SceneRenderer:
                                 np.eye(3).ravel(), np.array(TARGET_RGBA, dtype=np.float32))
             scn.geoms[scn.ngeom].segid = -1
             scn.ngeom += 1
+        for path in paths:
+            _add_polyline(scn, np.asarray(path, dtype=float), PATH_RGBA, PATH_RADIUS)
         if segmentation:
             r.enable_segmentation_rendering()
             try:
@@ -150,6 +215,58 @@ class SceneRenderer:
             ids[seg[..., 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
             return ids
         return r.render().copy()
+
+
+def _add_polyline(scn: mujoco.MjvScene, path: np.ndarray, rgba: Sequence[float],
+                  radius: float, max_segments: int = 60) -> None:
+    """Append a (T, 3) path to a scene as thin capsules (decorations: segid -1)."""
+    idx = np.unique(np.linspace(0, len(path) - 1, min(len(path), max_segments + 1)).astype(int))
+    colour = np.array(rgba, dtype=np.float32)
+    for a, b in zip(path[idx[:-1]], path[idx[1:]], strict=True):
+        if scn.ngeom >= scn.maxgeom or np.linalg.norm(b - a) < 1e-6:
+            continue
+        g = scn.geoms[scn.ngeom]
+        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                            np.eye(3).ravel(), colour)
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, radius, a, b)
+        g.segid = -1
+        scn.ngeom += 1
+
+
+def choose_camera(renderer: SceneRenderer, views: Sequence[tuple[np.ndarray, Sequence[Interest]]],
+                  base: Camera | None = None, azimuths: Iterable[float] | None = None,
+                  fit: np.ndarray | None = None, probe_size: int = 128) -> Camera:
+    """The camera that shows the most of what matters in every view.
+
+    ``views``: (pose, interests) pairs, e.g. each key frame's pose with the dragged joint,
+    its target and the frame's worst contact. Each candidate azimuth (``base`` elevation;
+    default every 30 degrees) is scored by the weights of the interests seen (not hidden
+    behind the body or an object; segmentation pictures); ties go to the azimuth nearest
+    ``base.azimuth``. ``fit`` (N, 3): points the picture must frame, which set ``lookat``
+    (their box's centre) and ``distance`` (so the box fills about 85 % of the height).
+    The visibility pictures are ``probe_size`` pixels square (small: 12 x views of them).
+    """
+    base = base or Camera()
+    cam = Camera(lookat=base.lookat, distance=base.distance, azimuth=base.azimuth,
+                 elevation=base.elevation)
+    if fit is not None and len(fit):
+        lo, hi = np.min(fit, axis=0), np.max(fit, axis=0)
+        cam.lookat = tuple(float(x) for x in 0.5 * (lo + hi))
+        half = 0.5 * float(max(hi[2] - lo[2], np.linalg.norm(hi[:2] - lo[:2])))
+        tan = np.tan(np.deg2rad(0.5 * renderer.model.vis.global_.fovy))
+        cam.distance = float(max(half / (0.85 * tan) + 0.3, 1.0))
+    candidates = list(azimuths) if azimuths is not None else list(np.arange(0.0, 360.0, 30.0))
+    best: tuple[float, float] | None = None
+    with SceneRenderer(renderer.audit, width=probe_size, height=probe_size) as probe:
+        for az in candidates:
+            probe.camera = Camera(lookat=cam.lookat, distance=cam.distance, azimuth=float(az),
+                                  elevation=cam.elevation)
+            score = sum(float(np.dot([i.weight for i in its], probe.seen(pose, its)))
+                        for pose, its in views if its)
+            turn = abs((az - base.azimuth + 180.0) % 360.0 - 180.0)
+            if best is None or (score, -turn) > (best[0], -best[1]):
+                best, cam.azimuth = (score, turn), float(az)
+    return cam
 
 
 def red_mask(image: np.ndarray) -> np.ndarray:
@@ -202,18 +319,27 @@ def save_png(image: np.ndarray, path: str | Path) -> Path:
 
 def render_comparison(renderer: SceneRenderer, poses: Mapping[str, np.ndarray],
                       reports: Mapping[str, AuditReport], targets: Iterable[Sequence[float]] = (),
-                      caption: str = "") -> np.ndarray:
-    """The methods' poses of one frame side by side, colliding bodies in red."""
+                      caption: str = "", paths: Iterable[np.ndarray] = ()) -> np.ndarray:
+    """The methods' poses of one frame side by side, colliding bodies in red, targets as
+    green spheres on their green ``paths``; each label gives the frame's max penetration."""
     targets = [np.asarray(t, dtype=float) for t in targets]
+    paths = [np.asarray(p, dtype=float) for p in paths]
     images, labels = [], []
     for method, pose in poses.items():
         rep = reports.get(method)
         red = colliding_bodies(rep) if rep is not None else set()
         colour = METHOD_COLOURS.get(method, (0.6, 0.6, 0.6, 1.0))
-        images.append(renderer.render(pose, colour, red, targets))
-        depth = f" {1000 * rep.max_depth:.0f} mm" if rep is not None and not rep.ok else ""
-        labels.append(f"{caption}{METHOD_LABELS.get(method, method)}{depth}")
+        images.append(renderer.render(pose, colour, red, targets, paths=paths))
+        labels.append(caption + method_label(method, rep))
     return side_by_side(images, labels)
+
+
+def method_label(method: str, report: AuditReport | None = None) -> str:
+    """A picture's label: the method, and its max penetration when there is one
+    ("CH05 baseline, max penetration 53 mm")."""
+    depth = (f", max penetration {1000 * report.max_depth:.0f} mm"
+             if report is not None and not report.ok else "")
+    return METHOD_LABELS.get(method, method) + depth
 
 
 # ----------------------------------------------------------------------------- plots
@@ -231,7 +357,8 @@ def plot_penetration(depths: Mapping[str, np.ndarray], path: str | Path, *, tole
     except ImportError as exc:  # pragma: no cover
         raise RenderError("plots need matplotlib: pip install 'topoik-robot[viz]'") from exc
     path = Path(path)
-    fig, ax = plt.subplots(figsize=(8, 3.2), dpi=100)
+    # Constrained layout makes room for the legend outside the axes, off the curves.
+    fig, ax = plt.subplots(figsize=(8, 3.2), dpi=100, layout="constrained")
     try:
         for method, series in depths.items():
             s = np.asarray(series, dtype=float)
@@ -246,9 +373,8 @@ def plot_penetration(depths: Mapping[str, np.ndarray], path: str | Path, *, tole
         ax.set_ylim(bottom=0)
         if title:
             ax.set_title(title)
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
         ax.grid(alpha=0.3)
-        fig.tight_layout()
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write(path, lambda fh: fig.savefig(fh, format="png"))
     finally:

@@ -768,6 +768,49 @@ def key_frames(run: ScenarioRun, count: int = 4) -> list[int]:
     return sorted(set(picks))
 
 
+def picture_camera(run: ScenarioRun, renderer, frames: Sequence[int], base):
+    """The key frames' camera (:func:`topoik_robot.render.choose_camera`): it shows each
+    dragged joint and its target in every key frame, and each method's worst contact
+    (the deepest of the whole run counts three times). Without a ``lookat`` and
+    ``distance`` in the scenario's [render] table it frames the poses and the target paths."""
+    import mujoco
+
+    from . import render
+
+    ch = Character()
+    model = renderer.model
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in range(model.nbody)]
+
+    def bodies_of(joint: str) -> frozenset[str]:
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, joint)
+        b = int(model.site_bodyid[sid]) if sid >= 0 else names.index(joint)
+        return frozenset({names[b], names[int(model.body_parentid[b])]})
+
+    dragged = {d.joint: bodies_of(d.joint) for d in run.scenario.drags}
+    deepest = max(((p.depth, f, m) for m, r in run.runs.items()
+                   for f in range(len(r.audit.frames))
+                   for p in r.audit.frames[f].penetrations if p.kind != "floor"), default=None)
+    views, fit = [], [p for p in run.targets.values()]
+    for f in frames:
+        for m, r in run.runs.items():
+            pose = r.qpos[f]
+            points = ch.points(pose)
+            fit.append(points)
+            its = []
+            for j, bodies in dragged.items():
+                its.append(render.Interest(run.targets[j][f], bodies, free=True))
+                its.append(render.Interest(points[ch.point_index(j)], bodies))
+            worst = max((p for p in r.audit.frames[f].penetrations if p.kind != "floor"),
+                        key=lambda p: p.depth, default=None)
+            if worst is not None:
+                weight = 3.0 if deepest is not None and deepest[1:] == (f, m) else 1.0
+                its.append(render.Interest(np.array(worst.position),
+                                           frozenset({worst.body1, worst.body2}), weight))
+            views.append((pose, its))
+    framing = None if {"lookat", "distance"} <= set(run.scenario.render) else np.concatenate(fit)
+    return render.choose_camera(renderer, views, base, fit=framing)
+
+
 def write_outputs(run: ScenarioRun, out_dir: str | Path, *, report: dict | None = None,
                   pictures: bool = True, n_key_frames: int = 4,
                   motions: bool = True) -> dict[str, Any]:
@@ -802,13 +845,17 @@ def _write_outputs(run: ScenarioRun, out: Path, report: dict, pictures: bool,
         files.append("penetration.png")
         cam = render.Camera(**{k: (tuple(v) if k == "lookat" else float(v))
                                for k, v in sc.render.items()})
+        frames = key_frames(run, n_key_frames)
+        paths = [run.targets[d.joint] for d in sc.drags]
         with render.SceneRenderer(sc.scene, width=420, height=420, camera=cam) as rdr:
-            for f in key_frames(run, n_key_frames):
+            if "azimuth" not in sc.render:
+                rdr.camera = picture_camera(run, rdr, frames, cam)
+            for f in frames:
                 poses = {m: r.qpos[f] for m, r in run.runs.items()}
                 reps = {m: r.audit.frames[f] for m, r in run.runs.items()}
                 img = render.render_comparison(rdr, poses, reps,
                                                [p[f] for p in run.targets.values()],
-                                               caption=f"frame {f}: ")
+                                               caption=f"frame {f}: ", paths=paths)
                 name = f"frames/frame_{f:04d}.png"
                 render.save_png(img, out / name)
                 files.append(name)
