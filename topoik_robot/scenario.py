@@ -873,15 +873,16 @@ def _num(value: float | None, width: int, scale: float = 1.0) -> str:
 def summary_table(report: Mapping[str, Any]) -> str:
     """A plain-text table of one report, one row per method."""
     db = f"DB {report['db_size']} records" if report.get("db_size") is not None else "a motion file"
+    mw = max([10, *map(len, report["methods"])])  # method column: the longest name
     rows = [f"{report['scenario']}: scene {report['scene']}, {db}, "
             f"{report['frames']} frames, tolerance {1000 * report['tolerance']:g} mm",
-            f"{'method':10s} {'pen.frames':>10s} {'max mm':>7s} {'mean mm':>7s} {'floor':>5s} "
+            f"{'method':{mw}s} {'pen.frames':>10s} {'max mm':>7s} {'mean mm':>7s} {'floor':>5s} "
             f"{'drag med mm':>11s} {'drag p90 mm':>11s} {'hold p90 mm':>11s} "
             f"{'ms med':>7s} {'ms p90':>7s}  worst pairs"]
     for m, s in report["methods"].items():
         pairs = ", ".join(f"{p['pair']}({p['frames']})" for p in s["worst_pairs"][:3]) or "-"
         rows.append(
-            f"{m:10s} {s['penetrating_frames']:>4d}/{s['frames']:<5d} {1000 * s['max_depth']:7.1f} "
+            f"{m:{mw}s} {s['penetrating_frames']:>4d}/{s['frames']:<5d} {1000 * s['max_depth']:7.1f} "
             f"{1000 * s['mean_depth']:7.1f} {s['floor_frames']:5d} "
             f"{_num(s['dragged_error_median'], 11, 1000)} {_num(s['dragged_error_p90'], 11, 1000)} "
             f"{_num(s['held_error_p90'], 11, 1000)} {_num(s['frame_time_median_ms'], 7)} "
