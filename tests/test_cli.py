@@ -90,12 +90,12 @@ def test_usage_errors_are_one_line(capsys):
 
 @pytest.mark.parametrize("kind", ["file", "below_file", "proc"])
 def test_bad_out_fails_before_the_work(kind, tmp_path, capsys, monkeypatch):
-    from topoik_robot import scenario
+    from topoik_robot.scenario import report
 
     def no_work(*a, **k):
         raise AssertionError("the run started before --out was checked")
 
-    monkeypatch.setattr(scenario, "run_scenario", no_work)
+    monkeypatch.setattr(report, "run_scenario", no_work)
     existing = tmp_path / "taken"
     existing.write_text("mine")
     out = {"file": existing, "below_file": existing / "sub", "proc": "/proc/topoik-out"}[kind]

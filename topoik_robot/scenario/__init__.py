@@ -1,0 +1,75 @@
+"""Scripted drags from TOML scenario files -> solve -> independent contact audit -> report.
+
+Three parts, data flowing one way:
+
+- :mod:`.spec`: the TOML schema and its validation (:func:`load_scenario` ->
+  :class:`Scenario`); every defect is a :class:`~topoik_robot.errors.ScenarioError` naming
+  the file, the key and its line. The format: docs/formats.md.
+- :mod:`.run`: the solver drive (:func:`run_scenario` -> :class:`ScenarioRun`, every frame
+  audited by :class:`~topoik_robot.audit.ContactAudit`), and :func:`audit_motion` for a
+  motion file.
+- :mod:`.report`: statistics (:func:`build_report`), frames.csv, pictures, tables
+  (:func:`summary_table`, :func:`table2`), :func:`write_outputs` and :func:`run_and_write`.
+
+``METHODS`` is read from :data:`topoik_robot.solver.SOLVERS` on first use, so importing
+this package does not import the solver.
+"""
+
+from __future__ import annotations
+
+from .._atomic import atomic_write_text
+from ..errors import TopoIKError
+from .report import (
+    build_report,
+    frames_csv,
+    key_frames,
+    method_summary,
+    picture_camera,
+    run_and_write,
+    summary_table,
+    table2,
+    write_outputs,
+)
+from .run import (
+    METHOD_GROUPS,
+    MethodRun,
+    ScenarioRun,
+    audit_motion,
+    load_database,
+    make_solver,
+    method_names,
+    motion_label,
+    resolve_methods,
+    run_scenario,
+    start_pose,
+    start_record,
+    target_paths,
+)
+from .spec import (
+    DATABASES,
+    DEFAULT_TOLERANCE,
+    Drag,
+    Scenario,
+    _line_of,
+    list_scenarios,
+    load_scenario,
+    parse_scenario,
+    resolve_scenario_path,
+    scenarios_dir,
+)
+
+__all__ = ["DATABASES", "DEFAULT_TOLERANCE", "Drag", "METHODS",  # noqa: F822 - __getattr__
+           "METHOD_GROUPS", "MethodRun", "Scenario", "ScenarioRun", "TopoIKError",
+           "atomic_write_text", "audit_motion", "build_report", "frames_csv", "key_frames",
+           "list_scenarios", "load_database", "load_scenario", "make_solver", "method_names",
+           "method_summary", "motion_label", "parse_scenario", "picture_camera",
+           "resolve_methods", "resolve_scenario_path", "run_and_write", "run_scenario",
+           "scenarios_dir", "start_pose", "start_record", "summary_table", "table2",
+           "target_paths", "write_outputs", "_line_of"]
+
+
+def __getattr__(name: str):
+    # METHODS reads SOLVERS on first use: importing this package does not import the solver.
+    if name == "METHODS":
+        return method_names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

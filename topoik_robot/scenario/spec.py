@@ -1,0 +1,404 @@
+"""Scenario files: the TOML schema of a scripted drag, parsed and validated (paper section 7).
+
+A scenario names the scene, the motion database, the start posture, the held and dragged
+joints with keyframed target paths, and the solver settings (docs/formats.md). Example::
+
+    name = "basic"
+    scene = "basic"                 # basic | chair | ladder (a ContactAudit scene)
+    database = "basic"              # embedded default (basic | chair | ladder) or a .npz
+    frames = 240                    # keyframes are interpolated over this many frames
+    fps = 30
+    tolerance = 0.01                # audit tolerance, metres (optional, default 1 cm)
+    hold = ["lfoot", "rfoot"]       # constrained at their start positions
+    start = { source = "hands_on_hips", frame = 0 }   # a clip's record (the kept frame
+                                    # nearest ``frame``), or { record = 123 }, or
+                                    # { pose = "standing" }
+
+    [solver]                        # all optional: TopologyIK / KinematicIK settings
+    k = 50
+    latent_dim = 30
+
+    [[drag]]
+    joint = "rhand"
+    origin = "start"                # offsets from the joint's start position (default);
+                                    # "world", or a point name (its start position)
+    interpolation = "smooth"        # clamped cubic spline through the keys, or "linear"
+    keys = [                        # [t, x, y, z]: t from 0 to 1 over the motion, metres
+      [0.0, 0.0, 0.0, 0.0],
+      [1.0, 0.1, 0.3, 0.2],
+    ]
+
+    [render]                        # optional camera for the key-frame pictures
+    azimuth = 150
+    elevation = -15
+    distance = 3.0
+
+Every defect (unknown key, joint, scene or database; a wrong type or bad number) raises
+
+Every defect (unknown key, joint, scene or database; a wrong type or bad number) raises
+:class:`~topoik_robot.errors.ScenarioError` naming the file, the key and its line.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._resources import data_path
+from ..audit import SCENES
+from ..character import Character
+from ..errors import ScenarioError
+
+DATABASES = ("basic", "chair", "ladder")
+DEFAULT_TOLERANCE = 0.01
+
+_TOP_KEYS = {"name", "description", "scene", "database", "frames", "fps", "tolerance", "hold",
+             "start", "solver", "drag", "render"}
+_SOLVER_KEYS = {"k": int, "latent_dim": int, "iterations": int, "w_t": float, "w_m": float,
+                "w_s": float, "n_topology": int}
+_DRAG_KEYS = {"joint", "origin", "interpolation", "keys"}
+_START_KEYS = {"record", "pose", "source", "frame"}
+_RENDER_KEYS = {"azimuth", "elevation", "distance", "lookat"}
+
+
+
+# ----------------------------------------------------------------------------- model
+@dataclass
+class Drag:
+    """One dragged joint: keyframes ``keys`` (K, 4) rows ``[t, x, y, z]`` (t in [0, 1],
+    metres) relative to ``origin``."""
+
+    joint: str
+    keys: np.ndarray
+    origin: str = "start"
+    interpolation: str = "smooth"
+
+    def path(self, times: np.ndarray, origin_xyz: np.ndarray) -> np.ndarray:
+        """Target positions (T, 3) at ``times`` (T,) in [0, 1]; held before/after the keys."""
+        t, xyz = self.keys[:, 0], self.keys[:, 1:]
+        tt = np.clip(times, t[0], t[-1])
+        if self.interpolation == "linear" or len(t) < 2:
+            out = np.stack([np.interp(tt, t, xyz[:, i]) for i in range(3)], axis=1)
+        else:
+            from scipy.interpolate import CubicSpline
+
+            out = CubicSpline(t, xyz, axis=0, bc_type="clamped")(tt)
+        return out + origin_xyz
+
+
+@dataclass
+class Scenario:
+    """A parsed, validated scenario file."""
+
+    name: str
+    scene: str
+    database: str  # a default name or a resolved .npz path
+    frames: int
+    fps: float = 30.0
+    tolerance: float = DEFAULT_TOLERANCE
+    description: str = ""
+    hold: list[str] = field(default_factory=list)
+    drags: list[Drag] = field(default_factory=list)
+    start: dict[str, Any] = field(default_factory=lambda: {"pose": "standing"})
+    solver: dict[str, Any] = field(default_factory=dict)
+    render: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+
+    @property
+    def joints(self) -> list[str]:
+        """Every constrained joint: held first, then dragged."""
+        return self.hold + [d.joint for d in self.drags]
+
+    def with_frames(self, frames: int | None) -> Scenario:
+        """The same scenario over ``frames`` frames (the keyframe paths are unchanged)."""
+        if frames is None:
+            return self
+        if int(frames) != frames or frames < 2:
+            raise ScenarioError(f"frames must be an integer >= 2, got {frames!r}")
+        return replace(self, frames=int(frames))
+
+
+# ----------------------------------------------------------------------------- parsing
+def _line_of(text: str, key: str, section: str | None = None, index: int = 0) -> int | None:
+    """Line (1-based) where ``key`` is set: in the ``index``-th ``[section]`` / ``[[section]]``
+    block when ``section`` is given (or an inline ``section = { key = ... }``), else at the
+    top level; falls back to the first line setting ``key`` anywhere, then to the block's
+    header. ``key = ""`` asks for the block itself."""
+    header = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?\s*$")
+    keypat = re.compile(rf"(^|[\s{{,.]){re.escape(key)}\s*=") if key else None
+    inline = re.compile(rf"^\s*{re.escape(section)}\s*=") if section else None
+    current, count = "", {}
+    first_any = block = None
+    for no, raw in enumerate(text.splitlines(), start=1):
+        code = raw.split("#", 1)[0]
+        m = header.match(code)
+        if m:
+            current = m.group(1).strip()
+            count[current] = count.get(current, -1) + 1
+            if section is None and key and current.split(".")[-1] == key:
+                return no
+            if section is not None and current == section and count[current] == index:
+                block = no
+            continue
+        in_block = (section is None and current == "") or (
+            section is not None and current == section and count[current] == index)
+        is_inline = inline is not None and current == "" and bool(inline.search(code))
+        if keypat is None:
+            if is_inline:
+                return no
+            continue
+        if keypat.search(code):
+            if in_block or is_inline:
+                return no
+            first_any = first_any or no
+    return first_any or block
+
+
+class _Checker:
+    """Builds ScenarioErrors that name the file, key and line."""
+
+    def __init__(self, text: str, path: Path | str) -> None:
+        self.text = text
+        self.path = path
+
+    def fail(self, key: str, problem: str, section: str | None = None, index: int = 0) -> ScenarioError:
+        search = key.split(".")[-1]
+        line = _line_of(self.text, search, section, index)
+        if line is None and section is not None:
+            line = _line_of(self.text, "", section, index)
+        where = f"{self.path}:{line}" if line is not None else f"{self.path}"
+        return ScenarioError(f"{where}: key {key!r}: {problem}")
+
+    def number(self, value: Any, key: str, *, lo: float | None = None, integer: bool = False,
+               section: str | None = None, index: int = 0, strict_lo: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(key, f"must be a number, got {value!r}", section, index)
+        if integer and (not isinstance(value, int)):
+            raise self.fail(key, f"must be an integer, got {value!r}", section, index)
+        if not math.isfinite(value):
+            raise self.fail(key, f"must be finite, got {value!r}", section, index)
+        if lo is not None and (value <= lo if strict_lo else value < lo):
+            rel = ">" if strict_lo else ">="
+            raise self.fail(key, f"must be {rel} {lo}, got {value!r}", section, index)
+        return value
+
+
+def scenarios_dir() -> Path:
+    """The packaged scenario folder (``sim/scenarios``)."""
+    return data_path("sim", "scenarios")
+
+
+def list_scenarios(folder: str | Path | None = None) -> list[Path]:
+    """Scenario files of a folder (default: the packaged ones), in the paper's order."""
+    folder = Path(folder) if folder is not None else scenarios_dir()
+    order = {"basic": 0, "ladder": 1, "chair_setup1": 2, "chair_setup2": 3}
+    return sorted(folder.glob("*.toml"), key=lambda p: (order.get(p.stem, 99), p.name))
+
+
+def _display_path(path: str | Path) -> str:
+    """A packaged scenario as ``sim/scenarios/<name>``; a user's file relative to the
+    current folder when it is inside it (reports should not name a machine's paths)."""
+    p = Path(path).resolve()
+    packaged = scenarios_dir().resolve()
+    if p.parent == packaged:
+        return f"sim/scenarios/{p.name}"
+    try:
+        return str(p.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def resolve_scenario_path(name: str | Path) -> Path:
+    """A scenario file path, or the name of a packaged scenario (``basic``, ``ladder``...)."""
+    p = Path(name)
+    if p.is_file():
+        return p
+    if p.suffix == "" and not p.parent.parts:
+        candidate = scenarios_dir() / f"{p.name}.toml"
+        if candidate.is_file():
+            return candidate
+    known = ", ".join(q.stem for q in list_scenarios())
+    raise ScenarioError(f"scenario file not found: {name} (packaged scenarios: {known})")
+
+
+def load_scenario(path: str | Path, character: Character | None = None) -> Scenario:
+    """Parse and validate a scenario TOML file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario file {path}: {exc}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a scenario (TOML text): it is not UTF-8 text; a "
+                            "motion .npz is audited with --scene") from None
+    return parse_scenario(text, path, character)
+
+
+def parse_scenario(text: str, path: str | Path = "<scenario>",
+                   character: Character | None = None) -> Scenario:
+    """Parse and validate scenario TOML text (``path`` is used in messages and to resolve
+    relative database paths)."""
+    chk = _Checker(text, path)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: invalid TOML: {exc}") from None
+    for key in doc:
+        if key not in _TOP_KEYS:
+            raise chk.fail(key, f"unknown key; known keys: {', '.join(sorted(_TOP_KEYS))}")
+    ch = character or Character()
+
+    def req(key: str) -> Any:
+        if key not in doc:
+            raise ScenarioError(f"{path}: missing required key {key!r}")
+        return doc[key]
+
+    name = doc.get("name", Path(str(path)).stem)
+    if not isinstance(name, str) or not name:
+        raise chk.fail("name", f"must be a non-empty string, got {name!r}")
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        raise chk.fail("description", "must be a string")
+    scene = req("scene")
+    if not isinstance(scene, str) or scene not in SCENES:
+        raise chk.fail("scene", f"unknown scene {scene!r}; known: {', '.join(SCENES)}")
+    database = req("database")
+    if not isinstance(database, str) or not database:
+        raise chk.fail("database", f"must be a string, got {database!r}")
+    if database not in DATABASES:
+        db_path = Path(database)
+        if not db_path.is_absolute():
+            db_path = Path(str(path)).parent / db_path
+        if db_path.suffix != ".npz" or not db_path.is_file():
+            raise chk.fail("database", f"unknown database {database!r}: neither an embedded "
+                           f"default ({', '.join(DATABASES)}) nor an existing .npz file")
+        database = str(db_path)
+    frames = int(chk.number(req("frames"), "frames", lo=2, integer=True))
+    fps = float(chk.number(doc.get("fps", 30.0), "fps", lo=0, strict_lo=True))
+    tolerance = float(chk.number(doc.get("tolerance", DEFAULT_TOLERANCE), "tolerance", lo=0))
+
+    def joint_name(value: Any, key: str, section: str | None = None, index: int = 0) -> str:
+        if not isinstance(value, str):
+            raise chk.fail(key, f"joint names are strings, got {value!r}", section, index)
+        try:
+            ch.point_index(value)
+        except KeyError:
+            raise chk.fail(key, f"unknown joint {value!r}; use a site "
+                           f"({', '.join(ch.site_names)}) or a body name", section, index) from None
+        return value
+
+    hold = doc.get("hold", [])
+    if not isinstance(hold, list):
+        raise chk.fail("hold", "must be a list of joint names")
+    hold = [joint_name(h, "hold") for h in hold]
+
+    start = doc.get("start", {"pose": "standing"})
+    if not isinstance(start, dict):
+        raise chk.fail("start", "must be a table: { record = N } or { pose = \"standing\" }")
+    for key in start:
+        if key not in _START_KEYS:
+            raise chk.fail(f"start.{key}", f"unknown key; known: {', '.join(sorted(_START_KEYS))}",
+                           "start")
+    forms = [k for k in ("record", "pose", "source") if k in start]
+    if len(forms) != 1 or ("frame" in start and "source" not in start):
+        raise chk.fail("start", "give exactly one of record = N, pose = \"standing\" or "
+                       "source = \"clip\" (with an optional frame = F)")
+    if "record" in start:
+        chk.number(start["record"], "start.record", lo=0, integer=True, section="start")
+    elif "source" in start:
+        if not isinstance(start["source"], str) or not start["source"]:
+            raise chk.fail("start.source", "must be a clip name (a database source)", "start")
+        chk.number(start.get("frame", 0), "start.frame", lo=0, integer=True, section="start")
+    elif start["pose"] not in ("standing", "default"):
+        raise chk.fail("start.pose", f"unknown pose {start['pose']!r}; known: standing, default",
+                       "start")
+
+    solver = doc.get("solver", {})
+    if not isinstance(solver, dict):
+        raise chk.fail("solver", "must be a table")
+    settings: dict[str, Any] = {}
+    for key, value in solver.items():
+        if key not in _SOLVER_KEYS:
+            raise chk.fail(f"solver.{key}", f"unknown solver setting; known: "
+                           f"{', '.join(_SOLVER_KEYS)}", "solver")
+        if _SOLVER_KEYS[key] is int:
+            lo = 1 if key in ("latent_dim", "iterations") else 2
+            settings[key] = int(chk.number(value, f"solver.{key}", lo=lo, integer=True,
+                                           section="solver"))
+        else:
+            settings[key] = float(chk.number(value, f"solver.{key}", lo=0, section="solver"))
+
+    drags_raw = doc.get("drag", [])
+    if isinstance(drags_raw, dict):
+        drags_raw = [drags_raw]
+    if not isinstance(drags_raw, list):
+        raise chk.fail("drag", "must be an array of tables ([[drag]])")
+    drags = []
+    for i, d in enumerate(drags_raw):
+        sec = "drag"
+        if not isinstance(d, dict):
+            raise chk.fail("drag", "each drag must be a table", sec, i)
+        for key in d:
+            if key not in _DRAG_KEYS:
+                raise chk.fail(f"drag.{key}", f"unknown key; known: {', '.join(sorted(_DRAG_KEYS))}",
+                               sec, i)
+        if "joint" not in d:
+            raise chk.fail("drag", f"drag #{i + 1} has no 'joint'", sec, i)
+        joint = joint_name(d["joint"], "drag.joint", sec, i)
+        if joint in hold:
+            raise chk.fail("drag.joint", f"{joint!r} is both held and dragged", sec, i)
+        origin = d.get("origin", "start")
+        if not isinstance(origin, str):
+            raise chk.fail("drag.origin", "must be \"start\", \"world\" or a joint name", sec, i)
+        if origin not in ("start", "world"):
+            joint_name(origin, "drag.origin", sec, i)
+        interp = d.get("interpolation", "smooth")
+        if interp not in ("smooth", "linear"):
+            raise chk.fail("drag.interpolation", f"must be \"smooth\" or \"linear\", got {interp!r}",
+                           sec, i)
+        keys = d.get("keys")
+        if not isinstance(keys, list) or not keys:
+            raise chk.fail("drag.keys", "must be a non-empty list of [t, x, y, z]", sec, i)
+        rows = []
+        for row in keys:
+            if not isinstance(row, list) or len(row) != 4:
+                raise chk.fail("drag.keys", f"each key is [t, x, y, z], got {row!r}", sec, i)
+            rows.append([chk.number(v, "drag.keys", section=sec, index=i) for v in row])
+        arr = np.array(rows, dtype=float)
+        t = arr[:, 0]
+        if t[0] < 0 or t[-1] > 1 or np.any(np.diff(t) <= 0):
+            raise chk.fail("drag.keys", "key times must increase strictly within [0, 1]", sec, i)
+        drags.append(Drag(joint=joint, keys=arr, origin=origin, interpolation=interp))
+    names = [d.joint for d in drags]
+    if len(set(names)) != len(names):
+        raise chk.fail("drag.joint", "a joint is dragged twice", "drag", 0)
+    if not drags and not hold:
+        raise ScenarioError(f"{path}: a scenario needs at least one held or dragged joint")
+
+    render = doc.get("render", {})
+    if not isinstance(render, dict):
+        raise chk.fail("render", "must be a table")
+    for key, value in render.items():
+        if key not in _RENDER_KEYS:
+            raise chk.fail(f"render.{key}", f"unknown key; known: {', '.join(sorted(_RENDER_KEYS))}",
+                           "render")
+        if key == "lookat":
+            if not isinstance(value, list) or len(value) != 3:
+                raise chk.fail("render.lookat", "must be [x, y, z]", "render")
+            for v in value:
+                chk.number(v, "render.lookat", section="render")
+        else:
+            chk.number(value, f"render.{key}", section="render",
+                       lo=0 if key == "distance" else None, strict_lo=key == "distance")
+    return Scenario(name=name, scene=scene, database=database, frames=frames, fps=fps,
+                    tolerance=tolerance, description=description, hold=hold, drags=drags,
+                    start=dict(start), solver=settings, render=dict(render),
+                    path=Path(str(path)))
+
+
