@@ -25,21 +25,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import REPO
+from test_scenario import GOOD as GOOD_SCENARIO
 
 from topoik_robot.cli import main
 
-GOOD_SCENARIO = """\
-name = "fuzz"
-scene = "basic"
-database = "basic"
-frames = 4
-hold = ["lfoot", "rfoot"]
-start = { pose = "standing" }
-
-[[drag]]
-joint = "rhand"
-keys = [[0.0, 0.0, 0.0, 0.0], [1.0, 0.02, 0.0, 0.0]]
-"""
 GOOD_SCRIPT = """\
 [[move]]
 handle = "rhand"
@@ -116,8 +105,8 @@ def _readers() -> dict[str, tuple[str, Callable[[], bytes], dict[str, Callable[[
             "flipped": lambda: _flipped(scen),
             "empty": lambda: b"",
             "wrongtype": lambda: PNG,
-            "nan": lambda: scen.replace(b"frames = 4", b"frames = 4\ntolerance = nan"),
-            "nan_key": lambda: scen.replace(b"0.02, 0.0, 0.0]", b"nan, 0.0, 0.0]"),
+            "nan": lambda: scen.replace(b"frames = 200", b"frames = 200\ntolerance = nan"),
+            "nan_key": lambda: scen.replace(b"[1.0, 0.1,", b"[1.0, nan,"),
         }),
         "motion": ("m.npz", _motion_bytes, {
             "truncated": lambda: _truncated(_motion_bytes()),
