@@ -288,3 +288,20 @@ def test_viewer_runs_script_under_xvfb(db_file, tmp_path):
         assert qpos.ndim == 2 and qpos.shape[0] >= 30 and float(z["fps"]) > 0
     audit = ContactAudit("basic").check_many(qpos)
     assert audit.penetrating_frames == 0
+
+
+def test_a_database_of_another_scene_is_refused(db):
+    with pytest.raises(EditorError, match="built for scene 'basic', not 'chair'"):
+        PostureEditor(db, "chair")
+
+
+def test_toggle_keeps_the_paper_variant(editor, monkeypatch):
+    from topoik_robot import editor as editor_module
+    from topoik_robot.solver import SOLVERS
+
+    methods = {**SOLVERS, "topology-paper": SOLVERS["topology"],
+               "kinematic-paper": SOLVERS["kinematic"]}
+    monkeypatch.setattr(editor_module, "SOLVERS", methods)
+    editor.set_method("topology-paper")
+    assert editor.toggle_method() == "kinematic-paper"
+    assert editor.toggle_method() == "topology-paper"
