@@ -251,3 +251,16 @@ def test_failed_outputs_leave_nothing_behind(tmp_path, monkeypatch, character):
         run_and_write(motion, out)
     assert [p.name for p in out.iterdir()] == ["report.json"]
     assert (out / "report.json").read_text() == "old"
+
+
+def test_bad_solver_settings_are_typed_errors():
+    from topoik_robot import MotionDatabase, TopoIKError
+    from topoik_robot.solver import SOLVERS
+
+    db = MotionDatabase.default("basic")
+    for name, cls in SOLVERS.items():
+        for bad in ({"k": 0}, {"latent_dim": 0}, {"iterations": 0}, {"w_t": -1.0}):
+            with pytest.raises(SolverError, match=next(iter(bad))):
+                cls(db, **bad)
+    with pytest.raises(TopoIKError):
+        run_scenario(parse_scenario(GOOD.replace("k = 40", "k = 1")), ["topology"], frames=2)
