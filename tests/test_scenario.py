@@ -258,7 +258,7 @@ def test_bad_solver_settings_are_typed_errors():
     from topoik_robot.solver import SOLVERS
 
     db = MotionDatabase.default("basic")
-    for name, cls in SOLVERS.items():
+    for cls in SOLVERS.values():
         for bad in ({"k": 0}, {"latent_dim": 0}, {"iterations": 0}, {"w_t": -1.0}):
             with pytest.raises(SolverError, match=next(iter(bad))):
                 cls(db, **bad)
