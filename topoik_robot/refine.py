@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 import daqp
 import mujoco
 import numpy as np
+from scipy.linalg import lapack
 
 from .kinematics import Kinematics
 
@@ -128,13 +129,14 @@ class FullSpaceRefinement:
         prior_hinges = prior[self._hinge_qpos]
         q = np.array(start, dtype=float)
         q_start_unused = None  # the caller's start, when the refinement starts at the prior
+        prior_q = None
         rows = None
         if start_at_prior_within is not None and self.contacts is not None:
             rows = self.contacts.compute(prior)
             err_prior = np.abs(prior_points[target_idx] - target_pos).max(initial=0.0)
             err_start = np.abs(kin.forward(start)[target_idx] - target_pos).max(initial=0.0)
             if rows.min_slack >= -start_at_prior_within and err_prior <= err_start:
-                q = np.array(prior, dtype=float)
+                q = prior_q = np.array(prior, dtype=float)
                 q_start_unused = np.array(start, dtype=float)
             else:
                 rows = None
@@ -143,7 +145,7 @@ class FullSpaceRefinement:
         capped = False
         best = None  # (min slack capped at 0, qpos, rows, target error) of an iterate
         for it in range(self.max_iterations + 1):
-            points = kin.forward(q)
+            points = prior_points if (it == 0 and q is prior_q) else kin.forward(q)
             if it > 0 or rows is None:
                 rows = self.contacts.compute(q) if self.contacts is not None else None
             err = target_pos - points[target_idx]
@@ -224,6 +226,15 @@ class FullSpaceRefinement:
             a = rows.jacobian
             bl = np.concatenate([lower, rows.clearance - rows.distance])
             bu = np.concatenate([upper, np.full(len(rows), _INF)])
+        # Most steps touch no inequality: the unconstrained minimizer (one Cholesky solve)
+        # is then the QP's solution, and DAQP is only asked when it violates something.
+        factor, info = lapack.dpotrf(h)
+        if info == 0:
+            x = -lapack.dpotrs(factor, f)[0]
+            tol = 1e-9
+            if ((x <= upper + tol) & (x >= lower - tol)).all() and (
+                    a.shape[0] == 0 or (a @ x >= bl[self.nv:] - tol).all()):
+                return x, False
         sense = np.zeros(bu.size, dtype=np.int32)
         x, _, flag, _ = daqp.solve(h, f, a, bu, bl, sense)
         if flag == 1:
