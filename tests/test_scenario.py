@@ -26,6 +26,7 @@ from topoik_robot.scenario import (
     run_scenario,
     table2,
 )
+from topoik_robot.solver import SOLVERS
 
 SHIPPED = {"basic", "ladder", "chair_setup1", "chair_setup2"}
 
@@ -127,9 +128,9 @@ def test_short_audit_end_to_end(name, tmp_path, capsys):
     assert args.func(args) == 0
     printed = json.loads(capsys.readouterr().out)
     report = json.loads((out / "report.json").read_text())
-    assert printed["methods"].keys() == report["methods"].keys() == {"topology", "kinematic"}
+    assert printed["methods"].keys() == report["methods"].keys() == set(SOLVERS)
     assert report["frames"] == 120 and report["db_size"] > 0
-    for m in ("topology", "kinematic"):
+    for m in SOLVERS:
         s = report["methods"][m]
         for key in ("frames", "penetrating_frames", "max_depth", "mean_depth", "worst_pairs",
                     "dragged_error_median", "dragged_error_p90", "frame_time_median_ms",
@@ -140,15 +141,29 @@ def test_short_audit_end_to_end(name, tmp_path, capsys):
         assert motion["qpos"].shape == (120, 57) and float(motion["fps"]) > 0
         assert np.all(np.isfinite(motion["qpos"]))
     rows = list(csv.DictReader((out / "frames.csv").open()))
-    assert len(rows) == 240 and {r["method"] for r in rows} == {"topology", "kinematic"}
+    assert len(rows) == 120 * len(SOLVERS) and {r["method"] for r in rows} == set(SOLVERS)
     assert (out / "penetration.png").stat().st_size > 1000
     assert list((out / "frames").glob("frame_*.png"))
     assert not list(out.glob(".*.tmp"))  # atomic writes leave no temp files
-    topo = report["methods"]["topology"]
-    # Acceptance: the topology-aware method never penetrates deeper than 1 cm ...
-    assert topo["penetrating_frames"] == 0, topo["worst_pairs"]
-    # ... and the dragged joint follows its target.
-    assert topo["dragged_error_median"] <= 0.01
+    # Acceptance, on any machine and at any frame count: with contact constraints neither
+    # method penetrates deeper than 1 cm, and the dragged joint follows its target.
+    for m in ("topology", "kinematic"):
+        s = report["methods"][m]
+        assert s["penetrating_frames"] == 0, (m, s["worst_pairs"])
+        assert s["dragged_error_median"] <= 0.01
+    PAPER_CH05[name] = report["methods"]["kinematic-paper"]["penetrating_frames"]
+
+
+#: Penetrating frames of CH05 as published, per scenario (filled by the audits above).
+PAPER_CH05: dict[str, int] = {}
+
+
+def test_ch05_as_published_penetrates_in_the_showcases():
+    """The scenarios are the paper's showcases: without contact constraints, CH05 passes a
+    limb through the body in some of them (how many frames depends on the machine)."""
+    if len(PAPER_CH05) < 4:
+        pytest.skip("runs after the four end-to-end audits")
+    assert sum(PAPER_CH05.values()) > 0, PAPER_CH05
 
 
 def test_table2_lists_every_report():
@@ -159,8 +174,9 @@ def test_table2_lists_every_report():
                                      "max_depth": 0.02, "dragged_error_median": 0.0}}}
     text = table2([rep])
     assert "x" in text and "20.0" in text
+    assert "ours" in text and "CH05+contacts" in text  # one row per method
     md = table2([rep], markdown=True)
-    assert md.count("\n") == 2 and md.startswith("| experiment")
+    assert md.count("\n") == 3 and md.startswith("| experiment")
 
 
 def test_cli_rejects_missing_scenario(tmp_path):

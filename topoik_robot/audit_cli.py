@@ -94,7 +94,7 @@ def _audit(args: argparse.Namespace) -> int:
     if args.scene is not None and not motion:
         raise UsageError("audit: --scene applies to a MOTION.npz; a scenario names "
                          "its own scene")
-    methods = None if motion else resolve_methods(args.method or "both")
+    methods = None if motion else resolve_methods(args.method or "all")
     out = check_output_dir(args.out) if args.out else None  # before the work, not after
     if args.all:
         folder = Path(args.dir) if args.dir else scenarios_dir()
@@ -127,7 +127,7 @@ def _demo(args: argparse.Namespace) -> int:
         print(f"topoik demo: {args.frames}-frame versions of the four audits of the paper's "
               f"section 7, on the embedded default databases; writing to {out}/",
               file=sys.stderr)
-    reports = _run_many(list_scenarios(), out, args, args.frames, resolve_methods("both"))
+    reports = _run_many(list_scenarios(), out, args, args.frames, resolve_methods("all"))
     _write_table(out, reports)
     elapsed = time.perf_counter() - start
     if args.json:
@@ -176,8 +176,9 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                        "(with --all: one sub-folder per scenario, plus table2.md)")
     audit.add_argument("--method", default=None, metavar="NAME",
                        help="solver(s) to run: a name of topoik_robot.solver.SOLVERS "
-                            "(topology, kinematic, ...), several joined by commas, 'both' "
-                            "(topology and kinematic, the default) or 'all'")
+                            "(topology, kinematic, topology-paper, kinematic-paper), several "
+                            "joined by commas, 'both' (topology and kinematic) or 'all' (the "
+                            "default: with and without contact constraints)")
     audit.add_argument("--frames", type=int, default=None, metavar="N",
                        help="resample the keyframed paths to N frames (default: the file's)")
     audit.add_argument("--fail-on-penetration", action="store_true",
@@ -188,7 +189,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     demo = subparsers.add_parser(
         "demo", help="short versions of the four audits on the default databases",
         description="The newcomer's tour: runs short versions of the paper's four experiments "
-                    "(basic, ladder, chair setups 1 and 2) with both methods on the embedded "
+                    "(basic, ladder, chair setups 1 and 2) with the four methods on the embedded "
                     "default databases, and writes reports, penetration plots and rendered "
                     "key frames into a folder (default ./topoik-demo).")
     demo.add_argument("--out", default=DEFAULT_DEMO_DIR, metavar="DIR",

@@ -265,33 +265,35 @@ def summary_table(report: Mapping[str, Any]) -> str:
     return "\n".join(rows)
 
 
+#: How Table 2 labels each method: ours and CH05, with contacts (the default) and as
+#: published (``-paper``).
+TABLE_LABELS = {"topology": "ours", "kinematic": "CH05+contacts",
+                "topology-paper": "ours (paper)", "kinematic-paper": "CH05 (paper)"}
+
+
 def table2(reports: Sequence[Mapping[str, Any]], markdown: bool = False) -> str:
-    """The paper's Table 2 (database size, frame time for both methods) plus the penetration
-    columns the paper showed only as pictures."""
-    head = ["experiment", "DB size", "frames", "ours ms", "CH05 ms", "ours pen. frames",
-            "CH05 pen. frames", "ours max mm", "CH05 max mm", "ours drag err mm",
-            "CH05 drag err mm"]
+    """The paper's Table 2 (database size, frame time per method) plus the penetration
+    columns the paper showed only as pictures: one row per scenario and method."""
+    head = ["experiment", "DB size", "frames", "method", "ms", "pen. frames", "max mm",
+            "drag err mm"]
     body = []
+
+    def g(s, key, scale=1.0, fmt="{:.1f}"):
+        return fmt.format(scale * s[key]) if s.get(key) is not None else "-"
+
     for r in reports:
-        t = r["methods"].get("topology", {})
-        k = r["methods"].get("kinematic", {})
-
-        def g(s, key, scale=1.0, fmt="{:.1f}"):
-            return fmt.format(scale * s[key]) if s.get(key) is not None else "-"
-
-        body.append([r["scenario"], str(r["db_size"]), str(r["frames"]),
-                     g(t, "frame_time_median_ms"), g(k, "frame_time_median_ms"),
-                     g(t, "penetrating_frames", fmt="{:.0f}"),
-                     g(k, "penetrating_frames", fmt="{:.0f}"),
-                     g(t, "max_depth", 1000), g(k, "max_depth", 1000),
-                     g(t, "dragged_error_median", 1000), g(k, "dragged_error_median", 1000)])
+        for method, s in r["methods"].items():
+            body.append([r["scenario"], str(r["db_size"]), str(r["frames"]),
+                         TABLE_LABELS.get(method, method), g(s, "frame_time_median_ms"),
+                         g(s, "penetrating_frames", fmt="{:.0f}"), g(s, "max_depth", 1000),
+                         g(s, "dragged_error_median", 1000)])
     if markdown:
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         lines += ["| " + " | ".join(row) + " |" for row in body]
         return "\n".join(lines)
     widths = [max(len(h), *(len(row[i]) for row in body)) if body else len(h)
               for i, h in enumerate(head)]
-    fmt = "  ".join(f"{{:{'<' if i == 0 else '>'}{w}}}" for i, w in enumerate(widths))
+    fmt = "  ".join(f"{{:{'<' if i in (0, 3) else '>'}{w}}}" for i, w in enumerate(widths))
     return "\n".join([fmt.format(*head)] + [fmt.format(*row) for row in body])
 
 
