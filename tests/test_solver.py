@@ -176,3 +176,60 @@ def test_object_scene_topology_values_and_derivative(character):
     minus = ik._gli_with_derivative(points - h * direction)[0]
     np.testing.assert_allclose(dg @ direction.ravel(), (plus - minus) / (2 * h), atol=1e-6)
     assert np.abs(dg[10:] @ direction.ravel()).max() > 1e-3  # the object part moves too
+
+
+# ----------------------------------------------------------------------------- contacts
+def _drag_into_thigh(character, db):
+    """Both feet held, the right hand dragged into the right thigh over 30 frames."""
+    start = db.poses[0]
+    pts = character.points(start)
+    hand = pts[character.point_index("rhand")]
+    thigh = 0.5 * (pts[character.point_index("body:rfemur")] + pts[character.point_index("body:rtibia")])
+    feet = {f: character.site_position(start, f) for f in ("lfoot", "rfoot")}
+    return start, [{**feet, "rhand": hand + s * (thigh - hand)} for s in np.linspace(0, 1, 30)]
+
+
+def test_contacts_are_the_default_and_hold_a_limb_outside_the_body(character):
+    from topoik_robot import ContactAudit
+
+    db = MotionDatabase.default("basic")
+    audit = ContactAudit("basic")
+    start, path = _drag_into_thigh(character, db)
+    for cls in (TopologyIK, KinematicIK):
+        ik = cls(db)
+        assert ik.contacts
+        pose = start
+        for targets in path:
+            pose = ik.step(pose, targets)
+            assert audit.check(pose, 0.01).ok
+        r = ik.last_result
+        assert r.target_given_up and r.max_residual > 0.02
+        assert r.active_contacts and all(isinstance(p, str) and "-" in p for p in r.active_contacts)
+        assert -0.003 < r.min_distance < 0.01
+
+
+def test_paper_mode_is_the_latent_step_alone(character):
+    """contacts=False is the paper's method exactly: no refinement, no contact diagnostics,
+    the same result as the four-method table's -paper entry."""
+    from topoik_robot.solver import SOLVERS
+
+    db = MotionDatabase.default("basic")
+    start, path = _drag_into_thigh(character, db)
+    a, b = TopologyIK(db, contacts=False), SOLVERS["topology-paper"](db)
+    pa = pb = start
+    for targets in path[:10]:
+        pa, pb = a.step(pa, targets), b.step(pb, targets)
+    np.testing.assert_array_equal(pa, pb)
+    assert a.last_result.refine_iterations == 0 and a.last_result.active_contacts == []
+    assert a.last_result.min_distance == float("inf")
+
+
+def test_a_fresh_pose_is_not_mixed_with_the_last_latent_state(character):
+    """The latent state carries over only when the caller passes back the last output."""
+    db = MotionDatabase.default("basic")
+    ik, fresh = TopologyIK(db), TopologyIK(db)
+    p = db.poses[10]
+    ik.step(p, _targets(character, p))
+    q = db.poses[700]
+    np.testing.assert_array_equal(ik.step(q, _targets(character, q)),
+                                  fresh.step(q, _targets(character, q)))

@@ -48,8 +48,9 @@ _INF = 1e30  # DAQP's "no bound"
 class RefineResult:
     """The outcome of :meth:`FullSpaceRefinement.solve`.
 
-    ``qpos`` (nq,) the refined posture; ``iterations`` QP solves; ``active_pairs`` names of
-    the contact pairs whose inequality is active at the end (within ``active_tol``);
+    ``qpos`` (nq,) the refined posture; ``iterations`` QP solves; ``active_geoms`` (a, 2) geom
+    ids of the contact pairs whose inequality is active at the end (within ``active_tol``),
+    named by :attr:`active_pairs`;
     ``min_distance`` the smallest signed distance of a near pair (m; ``inf`` when none is
     near); ``target_given_up``: a target was left unmet (by more than ``tolerance``)
     because a contact held it back; ``residuals`` (t,) distance to each target (m).
@@ -57,11 +58,17 @@ class RefineResult:
 
     qpos: np.ndarray
     iterations: int = 0
-    active_pairs: list[str] = field(default_factory=list)
+    active_geoms: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
+    geom_names: list[str] = field(default_factory=list, repr=False)
     min_distance: float = float("inf")
     target_given_up: bool = False
     residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     soft_contacts: bool = False  # the hard QP was infeasible; contacts were softened
+
+    @property
+    def active_pairs(self) -> list[str]:
+        """``geom1-geom2`` names of the active pairs (built when read: a diagnostic)."""
+        return [f"{self.geom_names[a]}-{self.geom_names[b]}" for a, b in self.active_geoms]
     reverted: bool = False  # the last step ended inside something: the last clean iterate
 
 
@@ -199,7 +206,8 @@ class FullSpaceRefinement:
         result.residuals = np.sqrt(np.einsum("ij,ij->i", err, err))
         if rows is not None and len(rows):
             active = rows.slack <= self.active_tol
-            result.active_pairs = self.contacts.pair_names(rows, active)
+            result.active_geoms = rows.geoms[active]
+            result.geom_names = self.contacts.geom_names
             result.min_distance = rows.min_distance
             result.target_given_up = bool(active.any() and result.residuals.size
                                           and result.residuals.max() > self.tolerance)

@@ -57,7 +57,7 @@ from .gli import GLIPlan
 from .kinematics import Kinematics
 from .latent import LatentSpace, NearestSearch, nearest_in_subset
 from .posture import pose_to_vector, right_jacobian, vector_to_pose
-from .refine import FullSpaceRefinement
+from .refine import FullSpaceRefinement, RefineResult
 
 Targets = Mapping[str, "np.ndarray | list[float] | tuple[float, float, float]"]
 
@@ -75,13 +75,13 @@ class StepResult:
     fallback: bool = False  # the damped null-space solve was used
     step_limited: bool = False
     clamped: int = 0  # hinges clamped to their range
-    active_contacts: list[str] = field(default_factory=list)  # geom pairs held at d_min
     min_distance: float = float("inf")  # smallest signed distance of a near pair, metres
     target_given_up: bool = False  # a target was left unmet because a contact held it back
     refine_iterations: int = 0  # QP solves of the full-space refinement
     _gli_change: float = 0.0
     notes: list[str] = field(default_factory=list)
     _gli_probe: tuple | None = field(default=None, repr=False)
+    _refined: RefineResult | None = field(default=None, repr=False)  # the contact step
 
     @property
     def gli_change(self) -> float:
@@ -94,6 +94,12 @@ class StepResult:
             self._gli_change = float(np.max(np.abs(curves.gli_vector(points) - gli_in)))
             self._gli_probe = None
         return self._gli_change
+
+    @property
+    def active_contacts(self) -> list[str]:
+        """Names ``geom1-geom2`` of the contact pairs held at their clearance (empty without
+        contact constraints)."""
+        return [] if self._refined is None else self._refined.active_pairs
 
     @property
     def max_residual(self) -> float:
@@ -391,7 +397,7 @@ class TopologyIK:
             refined = self._refinement.solve(output, current, tidx, tpos,
                                              start_at_prior_within=self.start_depth)
             current = refined.qpos
-            result.active_contacts = refined.active_pairs
+            result._refined = refined
             result.min_distance = refined.min_distance
             result.target_given_up = refined.target_given_up
             result.refine_iterations = refined.iterations
