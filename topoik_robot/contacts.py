@@ -25,6 +25,7 @@ full-space refinement of :mod:`topoik_robot.refine` with the posture itself as t
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,6 +68,12 @@ class ContactRows:
     def min_distance(self) -> float:
         """The smallest signed distance (m) of a near pair; ``inf`` when none is near."""
         return float(self.distance.min()) if self.distance.size else float("inf")
+
+    def moved(self, change: np.ndarray) -> ContactRows:
+        """The same rows with their distances changed by ``change`` (m,), metres: the
+        linear prediction after a step ``dq`` is ``rows.moved(rows.jacobian @ dq)``."""
+        return ContactRows(self.distance + change, self.jacobian, self.clearance, self.geoms,
+                           self.kind)
 
     @property
     def min_slack(self) -> float:
@@ -116,9 +123,11 @@ class ContactConstraints:
         self.clearance = float(clearance)
         self.floor_clearance = float(floor_clearance)
         self.nq, self.nv = int(m.nq), int(m.nv)
-        moving_body = m.body_weldid != 0
-        self._moving_geom = moving_body[m.geom_bodyid]
-        self._plane_geom = m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+        moving = (m.body_weldid != 0)[m.geom_bodyid]
+        plane = m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+        #: kind of every geom pair, (ngeom, ngeom): SELF, OBJECT or FLOOR
+        self.kind_table = np.where(moving[:, None] & moving[None, :], SELF,
+                                   np.where(plane[:, None] | plane[None, :], FLOOR, OBJECT))
         self._d_min = np.array([self.clearance, self.clearance, self.floor_clearance])
         self.geom_names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
                            for g in range(m.ngeom)]
@@ -126,7 +135,7 @@ class ContactConstraints:
     def compute(self, qpos: np.ndarray) -> ContactRows:
         """The near pairs of pose ``qpos`` (nq,) with their distances and Jacobians."""
         q = np.asarray(qpos, dtype=float)
-        if q.shape != (self.nq,) or not np.isfinite(q).all():
+        if q.shape != (self.nq,) or not math.isfinite(float(q.sum())):
             raise PoseError(f"contact constraints need a finite qpos of length {self.nq}")
         m, d = self.model, self.data
         d.qpos[:] = q
@@ -134,18 +143,17 @@ class ContactConstraints:
         mujoco.mj_comPos(m, d)  # the constraint Jacobian reads cdof and subtree_com
         mujoco.mj_collision(m, d)
         mujoco.mj_makeConstraint(m, d)
-        n = int(d.ncon)
         con = d.contact
+        dist = con.dist
         # MuJoCo versions combine two geoms' margins differently (max or sum): keep the
         # pairs within this object's margin, whichever rule found them
-        near = np.flatnonzero(con.dist[:n] < self.margin)
-        geoms = np.stack([con.geom1[near], con.geom2[near]], axis=1).astype(int)
-        kind = np.where(self._moving_geom[geoms].all(axis=1), SELF,
-                        np.where(self._plane_geom[geoms].any(axis=1), FLOOR, OBJECT))
+        near = dist < self.margin
+        geoms = con.geom[near]
+        kind = self.kind_table[geoms[:, 0], geoms[:, 1]]
         # with limits, equalities and friction disabled, the rows are the contacts in order
         jac = d.efc_J.reshape(-1, self.nv)[con.efc_address[near]]
-        return ContactRows(distance=con.dist[near], jacobian=jac,
-                           clearance=self._d_min[kind], geoms=geoms, kind=kind)
+        return ContactRows(distance=dist[near], jacobian=jac, clearance=self._d_min[kind],
+                           geoms=geoms, kind=kind)
 
     def pair_names(self, rows: ContactRows, which: np.ndarray | None = None) -> list[str]:
         """``geom1-geom2`` names of the rows (all, or those selected by ``which``)."""

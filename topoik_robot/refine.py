@@ -22,8 +22,9 @@ step's output, the data prior):
 - Contacts are linearized again every iteration, from the current posture; the trust region
   keeps the step inside the margin in which near pairs are seen.
 
-The QP is solved by DAQP (a dense active-set solver with simple-bound support, as mink
-uses): ~56 unknowns and a few dozen inequalities per frame, where it takes tens of us.
+The QP (:mod:`topoik_robot.qp`) has ~56 unknowns and a few dozen inequalities per step, of
+which a handful are active: an active set on the Cholesky factor solves most steps, DAQP
+the rest.
 """
 
 from __future__ import annotations
@@ -31,18 +32,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-import daqp
 import mujoco
 import numpy as np
-from scipy.linalg import lapack
 
 from .kinematics import Kinematics
+from .qp import solve_qp
 
 if TYPE_CHECKING:
     from .contacts import ContactConstraints, ContactRows
-
-_INF = 1e30  # DAQP's "no bound"
-
 
 @dataclass
 class RefineResult:
@@ -88,6 +85,8 @@ class FullSpaceRefinement:
       as clean when no pair is more than this below its clearance (m; the linearization
       leaves a fraction of a millimetre); ``revert_tol``: a result more than this below a
       clearance (m) falls back to the last clean iterate, or to ``start``.
+    - ``small_step``: a step that moves no point more than this (m) is accepted on its
+      linear prediction when it meets the targets and keeps the clearances.
     - ``point_weights`` (P,): weight of each point in the prior term (default 1).
     """
 
@@ -95,6 +94,7 @@ class FullSpaceRefinement:
                  lo: np.ndarray, hi: np.ndarray, *, iterations: int = 3, rho: float = 0.02,
                  max_iterations: int = 10, target_weight: float = 1e3, trust: float = 0.25,
                  tolerance: float = 5e-4, slack_tol: float = 1e-3, revert_tol: float = 5e-3,
+                 small_step: float = 3e-3,
                  active_tol: float = 1e-4, point_weights: np.ndarray | None = None) -> None:
         self.kin = kinematics
         self.contacts = contacts
@@ -108,6 +108,7 @@ class FullSpaceRefinement:
         self.active_tol = float(active_tol)
         self.slack_tol = float(slack_tol)
         self.revert_tol = float(revert_tol)
+        self.small_step = float(small_step)
         self.max_point_step = 0.5 * contacts.margin if contacts is not None else np.inf
         self._lo = np.asarray(lo, dtype=float)
         self._hi = np.asarray(hi, dtype=float)
@@ -189,6 +190,15 @@ class FullSpaceRefinement:
             result.iterations = it + 1
             if motion < 1e-5 and clean:  # converged: the QP no longer moves the posture
                 break
+            if motion <= self.small_step and rows is not None:
+                # A step this small is linear to well under a tenth of a millimetre: accept
+                # it on its predicted distances and residuals, without another collision pass.
+                pred = rows.moved(rows.jacobian @ dq)
+                err = err - step[target_idx]  # not capped: small_step < max_point_step
+                met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
+                if met and pred.min_slack >= -self.slack_tol:
+                    rows, clean = pred, True
+                    break
         deep = rows is not None and rows.min_slack < -self.revert_tol
         if deep and q_start_unused is not None:
             rows_s = self.contacts.compute(q_start_unused)  # the caller's posture, unchanged
@@ -219,7 +229,8 @@ class FullSpaceRefinement:
 
     def _qp(self, h: np.ndarray, f: np.ndarray, q: np.ndarray,
             rows: ContactRows | None) -> tuple[np.ndarray, bool]:
-        """One QP step: DAQP with simple bounds (ranges, trust region) and contact rows."""
+        """One QP step (:mod:`topoik_robot.qp`): bounds from the ranges and the trust region,
+        one row per near contact pair."""
         upper = np.full(self.nv, self.trust)
         lower = -upper
         hq = q[self._hinge_qpos]
@@ -228,32 +239,8 @@ class FullSpaceRefinement:
         lower = np.minimum(lower, 0.0)  # a hinge already past its range may come back
         upper = np.maximum(upper, 0.0)
         if rows is None or not len(rows):
-            a = np.zeros((0, self.nv))
-            bu, bl = upper, lower
-        else:
-            a = rows.jacobian
-            bl = np.concatenate([lower, rows.clearance - rows.distance])
-            bu = np.concatenate([upper, np.full(len(rows), _INF)])
-        # Most steps touch no inequality: the unconstrained minimizer (one Cholesky solve)
-        # is then the QP's solution, and DAQP is only asked when it violates something.
-        factor, info = lapack.dpotrf(h)
-        if info == 0:
-            x = -lapack.dpotrs(factor, f)[0]
-            tol = 1e-9
-            if ((x <= upper + tol) & (x >= lower - tol)).all() and (
-                    a.shape[0] == 0 or (a @ x >= bl[self.nv:] - tol).all()):
-                return x, False
-        sense = np.zeros(bu.size, dtype=np.int32)
-        x, _, flag, _ = daqp.solve(h, f, a, bu, bl, sense)
-        if flag == 1:
-            return np.asarray(x), False
-        # Infeasible (e.g. a deep penetration that the trust region cannot undo in one
-        # step): contacts become soft constraints, violated as little as possible.
-        sense[self.nv:] = 8
-        x, _, flag, _ = daqp.solve(h, f, a, bu, bl, sense)
-        if flag == 1 or np.isfinite(x).all():
-            return np.asarray(x), True
-        return np.zeros(self.nv), True
+            return solve_qp(h, f, lower, upper, np.zeros((0, self.nv)), np.zeros(0))
+        return solve_qp(h, f, lower, upper, rows.jacobian, rows.clearance - rows.distance)
 
     def _integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         out = q.copy()
