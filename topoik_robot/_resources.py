@@ -1,4 +1,4 @@
-"""Locate packaged data files (models/, hardware/, sim/) from a checkout or an installed wheel."""
+"""Locate packaged data files (models/, hardware/, sim/, databases/) from a checkout or an installed wheel."""
 
 from __future__ import annotations
 

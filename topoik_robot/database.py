@@ -26,7 +26,8 @@ from __future__ import annotations
 import os
 import sys
 import zipfile
-from collections.abc import Iterable, Sequence
+import zlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -35,12 +36,16 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ._atomic import atomic_write
+from ._progress import progress as progress_bar
 from .character import Character
 from .curves import BODY_CURVES, BodyCurves, InteractionCurves, object_curves
 from .errors import DatabaseError, ModelError, MotionFileError, PoseError
 
-#: Version of the ``.npz`` layout written by :meth:`MotionDatabase.save`.
-FORMAT_VERSION = 1
+#: Version of the ``.npz`` layout written by :meth:`MotionDatabase.save` (2: adds
+#: ``normalized``, provenance and import statistics).
+FORMAT_VERSION = 2
+#: Versions :meth:`MotionDatabase.load` reads.
+READ_VERSIONS = (1, 2)
 #: Near-duplicate threshold: sum over joint positions of squared differences, m^2.
 DEFAULT_THRESHOLD = 0.08
 #: Default frame step when importing mocap (CMU is 120 fps; 4 -> 30 fps).
@@ -48,7 +53,7 @@ DEFAULT_SUBSAMPLE = 4
 #: Thresholds (m^2) for the embedded libraries, chosen so the filtered databases have about
 #: the sizes of the paper's Table 2 experiments (basic 1400, chair 331, ladder 170). The
 #: generated libraries sample their primitives densely, so they reduce more than mocap.
-LIBRARY_THRESHOLD = {"basic": 0.017, "chair": 0.037, "ladder": 0.16}
+LIBRARY_THRESHOLD = {"basic": 0.017, "chair": 0.032, "ladder": 0.12}
 _MAGIC = "topoik-motion-database"
 SCENE_KINDS = ("basic", "chair", "ladder")
 
@@ -61,21 +66,12 @@ class _Default:
 DEFAULT: Any = _Default()
 
 
-def _progress(items: Sequence[Any], desc: str, enabled: bool) -> Iterable[Any]:
-    """Iterate with a progress bar: tqdm when installed, else a plain stderr counter."""
-    if not enabled or len(items) < 2:
-        yield from items
-        return
-    try:
-        from tqdm import tqdm  # optional, not a declared dependency
-    except ImportError:
-        n = len(items)
-        for i, item in enumerate(items, 1):
-            print(f"\r{desc}: {i}/{n}", end="", file=sys.stderr, flush=True)
-            yield item
-        print(file=sys.stderr)
-        return
-    yield from tqdm(items, desc=desc, unit="file", file=sys.stderr)
+def is_normalized(character: Character, poses: np.ndarray, atol: float = 1e-6) -> bool:
+    """Whether every pose (B, nq) already has its root's horizontal translation and heading
+    removed, i.e. :meth:`Character.normalize` would not change it (``atol`` in m and in
+    quaternion units). This reads the data, never the scene name."""
+    q = np.atleast_2d(np.asarray(poses, dtype=float))
+    return bool(q.size) and bool(np.allclose(character.normalize(q), q, rtol=0.0, atol=atol))
 
 
 def filter_indices(points: np.ndarray, threshold: float) -> np.ndarray:
@@ -159,9 +155,20 @@ class MotionDatabase:
                  record_source: np.ndarray, record_frame: np.ndarray, scene: str,
                  character: Character, curves: BodyCurves,
                  interaction: InteractionCurves | None,
-                 filter_threshold: float | None = None) -> None:
+                 filter_threshold: float | None = None, normalized: bool | None = None,
+                 provenance: dict[str, str] | None = None,
+                 import_stats: dict[str, float] | None = None) -> None:
         if poses.shape[0] == 0:
             raise DatabaseError("empty motion database: no postures")
+        #: True when every record has its root's horizontal translation and heading removed
+        #: (:meth:`Character.normalize`); the solver then works in the normalized frame.
+        self.normalized = is_normalized(character, poses) if normalized is None else bool(normalized)
+        #: Where the records came from (e.g. library version, sha256 of the generator's
+        #: inputs for a default database); str -> str, saved in the file.
+        self.provenance = dict(provenance or {})
+        #: Contact resolution of an import (see :meth:`from_mocap`): frames, moved, dropped,
+        #: median_displacement_m, max_displacement_m; empty when not resolved.
+        self.import_stats = dict(import_stats or {})
         self.poses = poses
         self.points = points
         self.gli = gli
@@ -218,8 +225,11 @@ class MotionDatabase:
         normalize: bool | None = None,
         object_name: str | None = None,
     ) -> MotionDatabase:
-        """Build from poses (N, nq). ``normalize`` defaults to True for scene "basic".
+        """Build from poses (N, nq).
 
+        ``normalize`` (None: True exactly when the scene has no object curves, so there is
+        nothing the root's placement is relative to) removes the root's horizontal
+        translation and heading; the result's :attr:`normalized` records it and is saved.
         ``scene`` is "basic", "chair", "ladder" or an MJCF path whose sites
         ``<object>_curve<K>_<I>`` define the object curves (``object_name`` picks one object
         if there are several). ``filter_threshold`` (m^2; None or 0: keep all) removes
@@ -237,8 +247,10 @@ class MotionDatabase:
         if n == 0:
             raise DatabaseError("empty motion database: no postures")
         label, _ = _scene_object(scene)
+        body = BodyCurves(char)
+        interaction = _interaction_for(body, scene, object_name)
         if normalize is None:
-            normalize = label == "basic"
+            normalize = interaction is None
         if normalize:
             q = char.normalize(q)
         if sources is None:
@@ -252,8 +264,6 @@ class MotionDatabase:
             raise DatabaseError(f"record_source/record_frame must have shape ({n},)")
         if rs.size and (rs.min() < 0 or rs.max() >= len(sources)):
             raise DatabaseError(f"record_source must index into {len(sources)} sources")
-        body = BodyCurves(char)
-        interaction = _interaction_for(body, scene, object_name)
         threshold = DEFAULT_THRESHOLD if filter_threshold is DEFAULT else filter_threshold
         points = char.points_batch(q)
         if threshold:
@@ -264,7 +274,8 @@ class MotionDatabase:
         return cls(poses=q, points=points, gli=gli, object_gli=ogli, sources=sources,
                    record_source=rs, record_frame=rf, scene=label, character=char,
                    curves=body, interaction=interaction,
-                   filter_threshold=float(threshold) if threshold else None)
+                   filter_threshold=float(threshold) if threshold else None,
+                   normalized=bool(normalize))
 
     @classmethod
     def from_mocap(
@@ -285,7 +296,7 @@ class MotionDatabase:
         files = _expand(paths)
         char = character or Character()
         poses, rs, rf, names = [], [], [], []
-        for path in _progress(files, "importing", progress):
+        for path in progress_bar(files, "importing", progress, unit="file"):
             r = retarget_file(path, char, subsample=subsample, asf=asf)
             if len(r) == 0:
                 continue
@@ -334,43 +345,52 @@ class MotionDatabase:
                               filter_threshold=filter_threshold, scene=scene, progress=progress)
 
     @classmethod
-    def default(cls, kind: str = "basic", character: Character | None = None, *,
-                filter_threshold: float | None = DEFAULT, cache: bool = True) -> MotionDatabase:
-        """The embedded default database of a scene kind ("basic", "chair", "ladder").
+    def default(cls, kind: str = "basic", character: Character | None = None) -> MotionDatabase:
+        """The default database of a scene kind ("basic", "chair", "ladder"), as shipped.
 
-        Generated by :mod:`topoik_robot.motions.library` (deterministic, no download), then
-        filtered. The result is cached as an ``.npz`` under the user's cache directory
-        (``$TOPOIK_CACHE_DIR``, else ``$XDG_CACHE_HOME/topoik-robot``, else
-        ``~/.cache/topoik-robot``), keyed by the library version, the model and scene files
-        and the filter threshold, so a change to any of them regenerates it.
+        Loaded from the package's ``databases/default_<kind>.npz`` (read once per process),
+        so every install sees the same records whatever its MuJoCo or numpy version; it is
+        never regenerated here. Developers regenerate it with :meth:`generate_default`
+        (``topoik db build --source default:KIND``); the file records the digests of the
+        generator's inputs (:func:`topoik_robot.motions.library.input_digests`), and the
+        tests fail when they no longer match.
         """
+        path = default_database_path(kind)
+        char = character or Character()
+        key = (kind, str(char.path))
+        if key not in _MEMO:
+            _MEMO[key] = cls.load(path, char)
+        return _MEMO[key]
+
+    @classmethod
+    def generate_default(cls, kind: str = "basic", character: Character | None = None, *,
+                         filter_threshold: float | None = DEFAULT,
+                         progress: bool = False) -> MotionDatabase:
+        """Regenerate a default database from :mod:`topoik_robot.motions.library`
+        (deterministic, about 15 s per kind) and filter it with the per-scene threshold
+        :data:`LIBRARY_THRESHOLD` (unless ``filter_threshold`` is given, m^2). The result
+        has the shipped database's records up to the floating-point rounding of the
+        MuJoCo/numpy build (the authoring IK is iterative, and the 1 cm audit keeps or
+        drops borderline frames). ``progress`` prints one line per stage to stderr."""
         if kind not in SCENE_KINDS:
             raise DatabaseError(f"unknown database kind {kind!r}; known: {', '.join(SCENE_KINDS)}")
         from .motions import library
 
         char = character or Character()
         threshold = LIBRARY_THRESHOLD[kind] if filter_threshold is DEFAULT else filter_threshold
-        path = _default_cache_path(kind, char, threshold) if cache else None
-        if path is not None and path in _MEMO:
-            return _MEMO[path]
-        if path is not None and path.is_file():
-            try:
-                db = cls.load(path, char)
-                _MEMO[path] = db
-                return db
-            except DatabaseError:
-                pass  # stale or damaged: regenerate and overwrite
-        poses, sources, record_source, record_frame = library.generate(kind, char)
+        stats: dict = {}
+        poses, sources, record_source, record_frame = library.generate(
+            kind, char, stats=stats, progress=progress)
         db = cls.from_poses(poses, char, scene=kind, sources=sources,
                             record_source=record_source, record_frame=record_frame,
                             filter_threshold=threshold)
-        if path is not None:
-            try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                db.save(path)
-            except OSError:
-                pass  # a read-only cache only costs the regeneration time
-            _MEMO[path] = db
+        db.provenance = library.provenance(kind)
+        db.provenance["generated"] = str(stats["generated"])
+        db.provenance["dropped"] = str(stats["dropped"])
+        if progress:
+            print(f"library {kind}: {stats['generated'] - stats['dropped']} postures -> "
+                  f"{len(db)} records (near-duplicate threshold {threshold} m^2)",
+                  file=sys.stderr, flush=True)
         return db
 
     # ------------------------------------------------------------------ selection
@@ -392,7 +412,8 @@ class MotionDatabase:
             sources=self.sources, record_source=self.record_source[idx],
             record_frame=self.record_frame[idx], scene=self.scene, character=self.character,
             curves=self.curves, interaction=self.interaction,
-            filter_threshold=self.filter_threshold)
+            filter_threshold=self.filter_threshold, normalized=self.normalized,
+            provenance=self.provenance, import_stats=self.import_stats)
 
     def filtered(self, threshold: float = DEFAULT_THRESHOLD) -> MotionDatabase:
         """Near-duplicates removed (keep-first, threshold in m^2; see the module docstring)."""
@@ -402,13 +423,18 @@ class MotionDatabase:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
-        """Write an ``.npz`` atomically (temp file in the same folder, then ``os.replace``)."""
-        path = Path(path)
+        """Write an ``.npz`` atomically (temp file in the same folder, then ``os.replace``).
+
+        Raises :class:`DatabaseError` naming the path when its folder does not exist or is
+        not writable (checked before anything is written; :func:`check_writable` lets a
+        caller check before long work)."""
+        path = check_writable(path)
         ch = self.character
         data: dict[str, np.ndarray] = {
             "magic": np.array(_MAGIC),
             "format_version": np.array(FORMAT_VERSION, dtype=np.int64),
             "scene": np.array(self.scene),
+            "normalized": np.array(self.normalized),
             "nq": np.array(ch.nq, dtype=np.int64),
             "joint_names": np.array(ch.joint_names, dtype=str),
             "point_names": np.array(ch.point_names, dtype=str),
@@ -424,28 +450,52 @@ class MotionDatabase:
                                       dtype=np.int64),
             "filter_threshold": np.array(np.nan if self.filter_threshold is None
                                          else self.filter_threshold),
+            "provenance_keys": np.array(list(self.provenance), dtype=str),
+            "provenance_values": np.array(list(self.provenance.values()), dtype=str),
+            "import_stat_keys": np.array(list(self.import_stats), dtype=str),
+            "import_stat_values": np.array(list(self.import_stats.values()), dtype=float),
         }
         if self.object_gli is not None and self.interaction is not None:
             data["object_gli"] = self.object_gli
             data["object_vertices"] = np.concatenate(self.interaction.object_vertices)
             data["object_lengths"] = np.array([len(v) for v in self.interaction.object_vertices],
                                               dtype=np.int64)
-        atomic_write(path, lambda fh: np.savez_compressed(fh, **data))
+        try:
+            atomic_write(path, lambda fh: np.savez_compressed(fh, **data))
+        except OSError as exc:
+            raise DatabaseError(f"{path}: cannot write database: {exc.strerror or exc}") from exc
         return path
 
     @classmethod
     def load(cls, path: str | Path, character: Character | None = None) -> MotionDatabase:
-        """Read a file written by :meth:`save`; DatabaseError if malformed or built for
-        another model or format version."""
+        """Read a file written by :meth:`save`; :class:`DatabaseError` naming the file if it
+        is damaged, malformed, or built for another model or format version.
+
+        Files of format version 1 (before ``normalized`` was stored) are read too: their
+        records count as normalized exactly when every one has its root at x = y = 0 with
+        heading 0 (:func:`is_normalized`), which is how version 1 built scene "basic"."""
         path = Path(path)
         if not path.is_file():
             raise DatabaseError(f"{path}: no such database file")
         try:
             with np.load(path, allow_pickle=False) as z:
+                if not hasattr(z, "files"):
+                    raise DatabaseError(f"{path}: not a motion database (.npz): a bare array")
                 arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-            raise DatabaseError(f"{path}: not a motion database (.npz): {exc}") from exc
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error,
+                NotImplementedError) as exc:
+            raise DatabaseError(f"{path}: not a motion database (.npz) or damaged: "
+                                f"{_one_line(exc)}") from exc
+        try:
+            return cls._from_arrays(path, arrays, character or Character())
+        except (TypeError, ValueError, IndexError, KeyError) as exc:
+            if isinstance(exc, DatabaseError):
+                raise
+            raise DatabaseError(f"{path}: malformed database: {_one_line(exc)}") from exc
 
+    @classmethod
+    def _from_arrays(cls, path: Path, arrays: dict[str, np.ndarray],
+                     char: Character) -> MotionDatabase:
         def get(key: str) -> np.ndarray:
             if key not in arrays:
                 raise DatabaseError(f"{path}: malformed database: missing {key!r}")
@@ -454,10 +504,10 @@ class MotionDatabase:
         if "magic" not in arrays or str(arrays["magic"]) != _MAGIC:
             raise DatabaseError(f"{path}: not a topoik motion database")
         version = int(get("format_version"))
-        if version != FORMAT_VERSION:
+        if version not in READ_VERSIONS:
             raise DatabaseError(f"{path}: database format version {version}, this version of "
-                                f"topoik reads version {FORMAT_VERSION}; rebuild it")
-        char = character or Character()
+                                f"topoik reads versions {', '.join(map(str, READ_VERSIONS))}; "
+                                "rebuild it")
         names = [str(s) for s in get("joint_names")]
         nq = int(get("nq"))
         if nq != char.nq or names != list(char.joint_names):
@@ -500,6 +550,16 @@ class MotionDatabase:
                 raise DatabaseError(f"{path}: malformed database: object_gli shape {ogli.shape}")
         scene = str(get("scene"))
         thr = float(arrays.get("filter_threshold", np.nan))
+        data_normalized = is_normalized(char, poses)
+        if version >= 2:
+            normalized = bool(get("normalized"))
+            if normalized and not data_normalized:
+                raise DatabaseError(f"{path}: malformed database: marked normalized, but "
+                                    "records have a root translation or heading")
+        else:
+            normalized = data_normalized
+        provenance = _pairs(path, arrays, "provenance", str)
+        import_stats = _pairs(path, arrays, "import_stat", float)
         points = char.points_batch(poses)
         # The stored GLI must be this model's: a model with the same joints but other bone
         # lengths would silently give other postures.
@@ -510,37 +570,53 @@ class MotionDatabase:
         return cls(poses=poses, points=points, gli=gli, object_gli=ogli, sources=sources,
                    record_source=rs, record_frame=rf, scene=scene, character=char,
                    curves=body, interaction=interaction,
-                   filter_threshold=None if np.isnan(thr) else thr)
+                   filter_threshold=None if np.isnan(thr) else thr, normalized=normalized,
+                   provenance=provenance, import_stats=import_stats)
 
 
-_MEMO: dict[Path, MotionDatabase] = {}
+def _pairs(path: Path, arrays: dict[str, np.ndarray], stem: str, kind: type) -> dict:
+    """A saved dict: arrays ``<stem>_keys`` and ``<stem>_values`` (absent in version 1)."""
+    keys, values = arrays.get(f"{stem}_keys"), arrays.get(f"{stem}_values")
+    if keys is None and values is None:
+        return {}
+    if keys is None or values is None or keys.shape != values.shape or keys.ndim != 1:
+        raise DatabaseError(f"{path}: malformed database: bad {stem} entries")
+    return {str(k): kind(v) for k, v in zip(keys, values, strict=True)}
 
 
-def cache_dir() -> Path:
-    """Where generated default databases are cached."""
-    if os.environ.get("TOPOIK_CACHE_DIR"):
-        return Path(os.environ["TOPOIK_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "topoik-robot"
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
 
 
-def _default_cache_path(kind: str, char: Character, threshold: float | None) -> Path:
-    import hashlib
+def check_writable(path: str | Path) -> Path:
+    """``path`` as a Path if a file can be written there (its folder exists and is writable,
+    and it is not a folder); else :class:`DatabaseError` naming it. Call before long work so
+    a bad output path fails at once, with nothing written."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise DatabaseError(f"{path}: is a folder, not a database file path")
+    if not folder.is_dir():
+        raise DatabaseError(f"{path}: cannot write database: no such folder {folder}")
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise DatabaseError(f"{path}: cannot write database: permission denied")
+    return path
 
-    from .audit import scene_path
-    from .motions import library
 
-    h = hashlib.sha256()
-    for part in (library.LIBRARY_VERSION, str(FORMAT_VERSION), repr(threshold), kind):
-        h.update(part.encode())
-    lib_src = Path(library.__file__).parent
-    inputs = [Path(char.path)]  # the character, the scene with its included files, and the
-    inputs += sorted(Path(scene_path(kind)).parent.glob("*.xml"))  # generator's own code
-    inputs += [lib_src / n for n in ("library.py", "keyframes.py", "mirror.py", "pose_ik.py")]
-    for f in inputs:
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
-    return cache_dir() / f"default-{kind}-{h.hexdigest()[:16]}.npz"
+_MEMO: dict[tuple[str, str], MotionDatabase] = {}
+
+
+def default_database_path(kind: str) -> Path:
+    """The shipped file of the default database of ``kind`` (package data, ``databases/``)."""
+    if kind not in SCENE_KINDS:
+        raise DatabaseError(f"unknown database kind {kind!r}; known: {', '.join(SCENE_KINDS)}")
+    from ._resources import data_path
+
+    try:
+        return data_path("databases", f"default_{kind}.npz")
+    except ModelError as exc:
+        raise DatabaseError(f"default database {kind!r} is not installed: {exc}") from exc
 
 
 def _expand(paths: str | Path | Sequence[str | Path],

@@ -9,34 +9,54 @@ import numpy as np
 
 from .errors import DatabaseError
 
-_SOURCE_HELP = ("posture source: default:basic|chair|ladder (embedded library), "
+_SOURCE_HELP = ("posture source: default:basic|chair|ladder (regenerate a shipped default "
+                "database from the embedded library, for developers), "
                 "asfamc:DIR (every .amc below DIR, each with the .asf of its folder), "
                 "bvh:FILE[,FILE...] or bvh:DIR (cgspeed CMU BVH)")
 
 
 def _build(args: argparse.Namespace) -> int:
-    from .database import DEFAULT_THRESHOLD, MotionDatabase
+    from .database import DEFAULT, MotionDatabase, check_writable
 
     kind, _, value = args.source.partition(":")
     if not value:
         raise DatabaseError(f"--source must be KIND:VALUE, got {args.source!r}")
-    threshold = DEFAULT_THRESHOLD if args.threshold is None else args.threshold
+    if kind not in ("default", "asfamc", "bvh"):
+        raise DatabaseError(f"unknown source kind {kind!r}: use default:, asfamc: or bvh:")
+    check_writable(args.output)  # before the work: a bad path fails at once, nothing written
+    # no --threshold: the source's own default (per scene for default:KIND, 0.08 for mocap)
+    threshold = DEFAULT if args.threshold is None else args.threshold
     if kind == "default":
-        db = MotionDatabase.default(value, filter_threshold=threshold)
+        db = MotionDatabase.generate_default(value, filter_threshold=threshold,
+                                             progress=not args.quiet)
     elif kind == "asfamc":
         db = MotionDatabase.from_asf_amc(None, Path(value), subsample=args.subsample,
                                          filter_threshold=threshold, scene=args.scene,
                                          progress=not args.quiet)
-    elif kind == "bvh":
+    else:
         paths = [Path(p) for p in value.split(",") if p]
         db = MotionDatabase.from_bvh(paths, subsample=args.subsample,
                                      filter_threshold=threshold, scene=args.scene,
                                      progress=not args.quiet)
-    else:
-        raise DatabaseError(f"unknown source kind {kind!r}: use default:, asfamc: or bvh:")
     out = db.save(args.output)
-    print(f"wrote {out}: {len(db)} records from {len(db.sources)} sources, scene {db.scene}")
+    if not args.quiet:
+        print(f"wrote {out}: {len(db)} records from {len(db.sources)} sources, scene {db.scene}"
+              f"{', normalized' if db.normalized else ''}")
+        for line in _import_lines(db):
+            print(line)
     return 0
+
+
+def _import_lines(db) -> list[str]:
+    """The contact resolution of an import, as summary lines (none if not resolved)."""
+    st = db.import_stats
+    if not st:
+        return []
+    return [f"contacts   {int(st['frames'])} frames imported, {int(st['moved'])} moved out of "
+            f"penetration (median {st['median_displacement_m'] * 100:.1f} cm, max "
+            f"{st['max_displacement_m'] * 100:.1f} cm joint displacement), "
+            f"{int(st['dropped'])} dropped (needing more than "
+            f"{st['max_allowed_m'] * 100:g} cm)"]
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -45,9 +65,16 @@ def _info(args: argparse.Namespace) -> int:
     db = MotionDatabase.load(args.database)
     counts = np.bincount(db.record_source, minlength=len(db.sources))
     print(f"database   {args.database}")
-    print(f"records    {len(db)}   scene {db.scene}   nq {db.nq}")
+    print(f"records    {len(db)}   scene {db.scene}   nq {db.nq}   "
+          f"{'normalized' if db.normalized else 'placed as in the scene'}")
     thr = "none" if db.filter_threshold is None else f"{db.filter_threshold:g} m^2"
     print(f"filter     {thr}")
+    for line in _import_lines(db):
+        print(line)
+    if "library" in db.provenance:
+        pv = db.provenance
+        print(f"generated  library {pv['library']} {pv.get('library_version', '?')}, "
+              f"mujoco {pv.get('mujoco_version', '?')}, numpy {pv.get('numpy_version', '?')}")
     print(f"sources    {len(db.sources)}")
     for name, c in zip(db.sources, counts, strict=True):
         print(f"  {name:20s} {c:6d}")
@@ -95,10 +122,12 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                        help="keep every N-th mocap frame (CMU is 120 fps; default 4)")
     build.add_argument("--threshold", type=float, default=None,
                        help="near-duplicate threshold, m^2 (sum of squared joint-position "
-                            "differences; default 0.08; 0 keeps everything)")
+                            "differences; default 0.08 for mocap, the scene's own for "
+                            "default:KIND; 0 keeps everything)")
     build.add_argument("--scene", default="basic",
                        help="scene of the records: basic (normalized), chair, ladder")
-    build.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    build.add_argument("-q", "--quiet", action="store_true",
+                       help="no progress and no summary; only errors")
     build.set_defaults(func=_build)
 
     info = sub.add_parser("info", help="summarize a database file",

@@ -20,22 +20,28 @@ Angles in specs are degrees; positions metres.
 from __future__ import annotations
 
 import hashlib
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
+from pathlib import Path
 
+import mujoco
 import numpy as np
 
+from .._progress import progress as progress_bar
+from .._resources import data_path
 from ..audit import ContactAudit
 from ..character import Character
 from ..errors import UnknownNameError
 from .keyframes import interpolate
 from .mirror import Mirror
 from .pose_ik import ARM, LEG, SPINE, Clearance, PoseIK, chain
+from .support import Gaps, Support
 
 #: bump when any primitive, variation or filter changes (database caches key on it)
-LIBRARY_VERSION = "1.0.0"
+LIBRARY_VERSION = "1.1.0"
 KINDS = ("basic", "chair", "ladder")
 #: minimum number of raw postures per kind (paper Table 1: 4539, 1034, 360)
 MIN_COUNTS = {"basic": 4000, "chair": 1000, "ladder": 360}
@@ -81,6 +87,10 @@ class _Ctx:
         p = c.points(self.stand)
         self.planted = {s: (p[c.point_index(f"{s}foot")], p[c.point_index(f"body:{s}foot")])
                         for s in "lr"}
+        # heights (m) of the ball and ankle sites over the sole of a flat foot, so feet
+        # authored on the floor or a rung rest on it instead of hovering
+        low = c.lowest_point(self.stand)
+        self.foot_z = {s: (float(a[2] - low), float(b[2] - low)) for s, (a, b) in self.planted.items()}
         self._bid = {n: c.model.body(n).id for n in ("thorax", "root", "head", "lhumerus",
                                                       "rhumerus")}
         self._qadr = {n: int(c.hinge_qpos[i]) for i, n in enumerate(c.joint_names)}
@@ -159,24 +169,20 @@ class _Ctx:
                              clearance_weight=12.0)
         return q
 
-
     def repair(self, poses: np.ndarray, depth: float = 0.004) -> np.ndarray:
         """Push apart limbs of interpolated poses (B, nq) that come closer than ``-depth``
         (m): a few clearance-only IK steps on the limbs and spine, root fixed."""
         joints = [j for s in "lr" for j in chain(s, ARM) + chain(s, LEG)] + list(SPINE)
-        root = "fixed" if self.scene == "basic" else "translate"
-        dofs = self.ik.dofs(joints, root)
+        # the root stays fixed in every scene: a repair that may translate it slides the
+        # pelvis off the seat or the hands off the rungs
+        dofs = self.ik.dofs(joints, "fixed")
         out = np.array(poses, float)
         for i, q in enumerate(out):
             _, _, deepest = self.clear.rows(q, dofs)
             if deepest > depth:
-                r, _ = self.ik.solve(q, {}, joints, root=root, iterations=20, damping=0.05,
-                                     stiffness=0.01, clearance=self.clear, clearance_weight=5.0)
-                if np.linalg.norm(r[:3] - q[:3]) > 0.08:  # no sliding off the chair/ladder
-                    r, _ = self.ik.solve(q, {}, joints, iterations=20, damping=0.05,
-                                         stiffness=0.01, clearance=self.clear,
-                                         clearance_weight=5.0)
-                out[i] = r
+                out[i], _ = self.ik.solve(q, {}, joints, iterations=20, damping=0.05,
+                                          stiffness=0.01, clearance=self.clear,
+                                          clearance_weight=5.0)
         return out
 
 
@@ -342,7 +348,11 @@ def _basic_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
     bend1 = {"tilt": (0, a(30), 0), "spine": (a(25), 0, 0), "root": (p((-0.05, 0, 0), 0.01)
              + [0, 0, 0.99]), "hands": {"r": H(("shoulder", (0.12, 0.0, -0.55))),
                                         "l": H(("shoulder", (0.12, 0.0, -0.55)))}}
-    bend2 = {"tilt": (0, a(55), 0), "spine": (a(40), 0, 0), "root": (p((-0.12, 0, 0), 0.01)
+    # the legs start the IK near their answer (hips flexed with the pelvis, knees nearly
+    # straight); from the tilt-compensated start one leg flipped to its joint limits
+    bend2 = {"tilt": (0, a(55), 0), "spine": (a(40), 0, 0),
+             "angles": {"rfemur_rx": -52, "lfemur_rx": -52, "rtibia_rx": 8, "ltibia_rx": 8},
+             "root": (p((-0.12, 0, 0), 0.01)
              + [0, 0, 0.93]), "hands": {"r": ("world", p((0.32, -0.2, 0.22), 0.03), None),
                                         "l": ("world", p((0.32, 0.2, 0.22), 0.03), None)}}
     bend3 = dict(bend2, spine=(a(40), a(8), a(-25)),
@@ -406,21 +416,25 @@ def _basic_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
 
 
 # ---------------------------------------------------------------------------- chair
-_SEAT_Z = 0.45
-_CHAIR_FEET = {s: (np.array([0.50, sy * 0.14, 0.072]), np.array([0.38, sy * 0.135, 0.09]))
+_CHAIR_FEET = {s: (np.array([0.50, sy * 0.14]), np.array([0.38, sy * 0.135]))
                for s, sy in (("l", 1), ("r", -1))}
+#: authored soles rest this far (m) over their support: inside the 2 cm rest gap, outside
+#: the contact audit's reach
+_SOLE_GAP = 0.003
 
 
 def _chair_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
     a, p = v.a, v.p
     H = lambda t, s=0.02: _h(v, t, s)  # noqa: E731
-    feet = {s: (p(_CHAIR_FEET[s][0], 0.015) * [1, 1, 0] + [0, 0, 0.072],
-                p(_CHAIR_FEET[s][1], 0.015) * [1, 1, 0] + [0, 0, 0.09]) for s in "lr"}
+    feet = {s: tuple(np.append(p(np.append(xy, 0.0), 0.015)[:2], z + _SOLE_GAP)
+                     for xy, z in zip(_CHAIR_FEET[s], ctx.foot_z[s], strict=True)) for s in "lr"}
     seat_ang = {"rfemur_rx": -90, "lfemur_rx": -90, "rtibia_rx": 85, "ltibia_rx": 85}
     thigh_r = ("world", p((0.14, -0.15, 0.64), 0.015), p((0.0, -0.24, 0.75), 0.02),
                p((0.23, -0.14, 0.63), 0.015))
     thigh_l = _mirror_t(thigh_r)
-    seated = {"root": (-0.06, 0.0, 0.62), "pelvis": p((-0.06, 0.0, 0.615), 0.005),
+    # the root stays where it is authored: an IK that may move the pelvis slides it off the
+    # seat to reach (lean_back and hand_on_backrest ended on the floor)
+    seated = {"root": (-0.06, 0.0, 0.62), "pelvis": p((-0.06, 0.0, 0.615), 0.005), "ik_root": "fixed",
               "tilt": (0, a(-4), 0), "angles": seat_ang, "spine": (a(4), 0, 0), "feet": feet,
               "hands": {"r": thigh_r, "l": thigh_l}}
     prims: list[Primitive] = []
@@ -449,16 +463,19 @@ def _chair_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
                          (-0.14, 0.0, 0.4)),
                    "l": ("thorax", p((-0.12, 0.09, 0.38), 0.01), (0.06, 0.33, 0.36),
                          (-0.14, 0.0, 0.4))}
-    back = dict(seated, root=(-0.04, 0, 0.62), pelvis=p((-0.03, 0, 0.625), 0.005),
-                tilt=(0, a(-14), 0), spine=(a(-12), 0, 0))
+    # leaning back slides the pelvis forward on the seat, so the back meets the backrest
+    # instead of going through it
+    back = dict(seated, root=(0.04, 0, 0.62), pelvis=p((0.04, 0, 0.62), 0.005),
+                tilt=(0, a(-10), 0), spine=(a(-8), 0, 0))
     prims.append(("lean_back", [seated, back, dict(back, hands=behind_head),
                                 dict(back, hands=behind_head, neck=(a(-10), 0, a(20))), back,
                                 seated], v.frames([9, 9, 9, 9, 9])))
 
-    knees = {"r": ("world", p((0.33, -0.13, 0.66), 0.015), p((0.3, -0.16, 0.62), 0.015),
-                   p((0.42, -0.07, 0.72), 0.015)),
-             "l": ("world", p((0.33, 0.13, 0.66), 0.015), p((0.3, 0.16, 0.62), 0.015),
-                   p((0.42, 0.07, 0.72), 0.015))}
+    # forearms rest on the thighs' upper side (elbow above the thigh, not in it)
+    knees = {"r": ("world", p((0.33, -0.13, 0.69), 0.015), p((0.27, -0.18, 0.69), 0.015),
+                   p((0.42, -0.08, 0.74), 0.015)),
+             "l": ("world", p((0.33, 0.13, 0.69), 0.015), p((0.27, 0.18, 0.69), 0.015),
+                   p((0.42, 0.08, 0.74), 0.015))}
     fwd = dict(seated, tilt=(0, a(25), 0), spine=(a(25), 0, 0), neck=(a(-15), 0, 0))
     chin = {"r": ("world", p((0.36, -0.05, 0.92), 0.015), (0.32, -0.15, 0.66), (0.4, -0.01, 0.99)),
             "l": ("world", p((0.36, 0.05, 0.92), 0.015), (0.32, 0.15, 0.66), (0.4, 0.01, 0.99))}
@@ -535,10 +552,12 @@ def _ladder_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
         sy = -1 if side == "r" else 1
         z = _RUNG_DZ * rung
         if rung == 0:
-            ball, ankle = np.array([0.27, sy * 0.12, 0.072]), np.array([0.15, sy * 0.12, 0.09])
+            ball_z, ankle_z = (h + _SOLE_GAP for h in ctx.foot_z[side])
+            ball, ankle = np.array([0.27, sy * 0.12, ball_z]), np.array([0.15, sy * 0.12, ankle_z])
         else:
-            ball = np.array([_RUNG_X + 0.02, sy * 0.12, z + _RUNG_R + 0.076])
-            ankle = ball + [-0.121, 0, 0.02]
+            top = z + _RUNG_R + _SOLE_GAP
+            ball = np.array([_RUNG_X + 0.02, sy * 0.12, top + ctx.foot_z[side][0]])
+            ankle = np.array([_RUNG_X + 0.02 - 0.121, sy * 0.12, top + ctx.foot_z[side][1]])
         if lift:
             ball, ankle = ball + [-0.14, 0, 0.22], ankle + [-0.16, 0, 0.24]
         j = p((0, 0, 0), 0.006) * [1, 1, 0]
@@ -585,22 +604,63 @@ _BUILDERS = {"basic": (_basic_primitives, 3), "chair": (_chair_primitives, 3),
 _SEEDS = {"basic": 1301, "chair": 1302, "ladder": 1303}
 
 
-def _raw(kind: str, char: Character) -> tuple[np.ndarray, list[str], np.ndarray, np.ndarray]:
-    """Every generated pose of a kind before the audit/range filter."""
+#: What carries the body in each primitive; every generated posture must meet its rule
+#: (:func:`supported`), else it is dropped and counted (``dropped_support``). Primitives not
+#: listed use their kind's ``"*"`` rule. Rules:
+#: ``feet``: both feet rest on the floor (gap <= 2 cm, :mod:`.support`);
+#: ``one_foot``: at least one foot rests on the floor (a leg is lifted or crossing);
+#: ``seated``: the pelvis rests on the chair seat (gap <= 2 cm) and is over it;
+#: ``climbing``: at least three of the four limbs rest on the ladder (hands on rungs, feet
+#: on rungs or the floor): one limb at a time moves to the next rung.
+SUPPORT_RULES = {
+    "basic": {"*": "feet", "legs_cross_front": "one_foot", "legs_cross_behind": "one_foot",
+              "knee_lift": "one_foot"},
+    "chair": {"*": "seated", "sit_down_stand_up": "one_foot"},
+    "ladder": {"*": "climbing"},
+}
+
+
+def support_rule(kind: str, source: str) -> str:
+    """The rule (a key of :func:`supported`) of a library source (``~mirror`` included)."""
+    rules = SUPPORT_RULES[kind]
+    return rules.get(source.removesuffix("~mirror"), rules["*"])
+
+
+def supported(rule: str, gaps: Gaps) -> bool:
+    """Whether a posture's :class:`~.support.Gaps` meet ``rule`` (see :data:`SUPPORT_RULES`)."""
+    floor = [gaps.rests(f"{s}foot_floor") for s in "lr"]
+    if rule == "feet":
+        return all(floor)
+    if rule == "one_foot":
+        return any(floor)
+    if rule == "seated":
+        return gaps.seated
+    if rule == "climbing":
+        limbs = [gaps.rests("lhand_rung"), gaps.rests("rhand_rung"),
+                 gaps.foot_supported("l"), gaps.foot_supported("r")]
+        return sum(limbs) >= 3
+    raise UnknownNameError(f"unknown support rule {rule!r}")
+
+
+def _raw(kind: str, char: Character, progress: bool = False
+         ) -> tuple[np.ndarray, list[str], np.ndarray, np.ndarray]:
+    """Every generated pose of a kind before the audit/range/support filter."""
     ctx = _Ctx(char, kind)
     mirror = Mirror(char)
     builder, n_var = _BUILDERS[kind]
     rng = np.random.default_rng(_SEEDS[kind])
+    # the specs of every variation first (they draw from rng in order), then the authoring
+    specs = [prim for vi in range(n_var) for prim in builder(_Var(rng, vi), ctx)]
     clips: dict[str, list[np.ndarray]] = {}
-    for vi in range(n_var):
-        var = _Var(rng, vi)
-        for name, specs, frames in builder(var, ctx):
-            keys = np.array([ctx.author(s) for s in specs])
-            clips.setdefault(name, []).append(interpolate(keys, frames))
+    for name, keys, frames in progress_bar(specs, f"library {kind}: authoring", progress,
+                                           unit="primitive"):
+        keys = np.array([ctx.author(k) for k in keys])
+        clips.setdefault(name, []).append(interpolate(keys, frames))
     sources: list[str] = []
     poses, rec_src, rec_frm = [], [], []
-    for name, parts in clips.items():
-        clip = np.concatenate(parts)
+    for name in progress_bar(list(clips), f"library {kind}: mirroring, repairing", progress,
+                             unit="clip"):
+        clip = np.concatenate(clips[name])
         for label, q in ((name, clip), (name + "~mirror", char.clip_to_ranges(mirror(clip)))):
             q = ctx.repair(q)
             if kind == "basic":
@@ -614,39 +674,69 @@ def _raw(kind: str, char: Character) -> tuple[np.ndarray, list[str], np.ndarray,
 
 
 def generate(
-    kind: str, character: Character | None = None, *, stats: dict | None = None
+    kind: str, character: Character | None = None, *, stats: dict | None = None,
+    progress: bool = False,
 ) -> tuple[np.ndarray, list[str], np.ndarray, np.ndarray]:
     """The library of one kind: ``(poses (N, nq), sources, record_source (N,),
     record_frame (N,))``; ``sources[record_source[i]]`` is the primitive (``~mirror`` for
     the left-right mirrored copy) and ``record_frame[i]`` the frame within its playback
-    (variations are played one after another). Deterministic. ``stats`` (a dict), if
-    given, receives ``generated``, ``dropped``, ``dropped_audit``, ``dropped_range``,
-    ``seconds``."""
+    (variations are played one after another). Deterministic. Each posture is kept only
+    when it is within the joint ranges, meets its primitive's support rule
+    (:data:`SUPPORT_RULES`) and passes the 1 cm contact audit. ``stats`` (a dict), if
+    given, receives ``generated``, ``dropped``, ``dropped_range``, ``dropped_support``,
+    ``dropped_audit``, ``seconds``. ``progress`` prints each stage to stderr."""
     if kind not in _BUILDERS:
         raise UnknownNameError(f"unknown library kind {kind!r}; known: {', '.join(KINDS)}")
     t0 = time.perf_counter()
     char = character or Character()
-    q, sources, src, frm = _raw(kind, char)
-    audit = ContactAudit(kind)
-    in_range = np.array([char.within_ranges(x) for x in q]) & _plausible(kind, q, sources, src)
-    clean = np.array([audit.check(x, TOLERANCE).ok if r else False
-                      for x, r in zip(q, in_range, strict=True)])
+    q, sources, src, frm = _raw(kind, char, progress)
+    audit, support = ContactAudit(kind), Support(kind)
+    rules = [support_rule(kind, name) for name in sources]
+    in_range = np.zeros(len(q), dtype=bool)
+    held = np.zeros(len(q), dtype=bool)
+    clean = np.zeros(len(q), dtype=bool)
+    for i in progress_bar(range(len(q)), f"library {kind}: auditing", progress, unit="posture"):
+        in_range[i] = char.within_ranges(q[i])
+        held[i] = in_range[i] and supported(rules[src[i]], support.gaps(q[i]))
+        clean[i] = held[i] and audit.check(q[i], TOLERANCE).ok
     if stats is not None:
         stats.update(generated=int(len(q)), dropped=int((~clean).sum()),
                      dropped_range=int((~in_range).sum()),
-                     dropped_audit=int((in_range & ~clean).sum()),
+                     dropped_support=int((in_range & ~held).sum()),
+                     dropped_audit=int((held & ~clean).sum()),
                      seconds=time.perf_counter() - t0)
     return q[clean], sources, src[clean], frm[clean]
 
 
-def _plausible(kind: str, q: np.ndarray, sources: list[str], src: np.ndarray) -> np.ndarray:
-    """Drop authoring artefacts the audit cannot see: a seated primitive whose IK lifted the
-    pelvis more than 0.3 m off the seat (the character would hover over the chair)."""
-    ok = np.ones(len(q), dtype=bool)
-    if kind == "chair":
-        seated = np.array([not sources[i].startswith("sit_down_stand_up") for i in src])
-        ok &= ~(seated & (q[:, 2] > _SEAT_Z + 0.3))
-    return ok
+def input_files(kind: str) -> dict[str, Path]:
+    """The files a default library of ``kind`` is generated from, by a stable name
+    (``motions/<module>.py``, ``models/<file>.xml``): the generator's modules, the
+    humanoid and the scene with the files it includes."""
+    here = Path(__file__).parent
+    out = {f"motions/{n}": here / n for n in ("library.py", "keyframes.py", "mirror.py",
+                                               "pose_ik.py", "support.py")}
+    todo = [f"scene_{kind}.xml"]
+    while todo:
+        name = todo.pop()
+        path = data_path("models", name)
+        out[f"models/{name}"] = path
+        todo += [n for n in re.findall(r'<include\s+file="([^"]+)"', path.read_text())
+                 if f"models/{n}" not in out]
+    return dict(sorted(out.items()))
+
+
+def input_digests(kind: str) -> dict[str, str]:
+    """``{"sha256:<name>": hex digest}`` of :func:`input_files` (line endings normalized,
+    so a Windows checkout gives the same digests)."""
+    return {f"sha256:{n}": hashlib.sha256(p.read_bytes().replace(b"\r\n", b"\n")).hexdigest()
+            for n, p in input_files(kind).items()}
+
+
+def provenance(kind: str) -> dict[str, str]:
+    """What a default database of ``kind`` is generated from and with: LIBRARY_VERSION,
+    :func:`input_digests`, and the MuJoCo and numpy versions (for information only)."""
+    return {"library": kind, "library_version": LIBRARY_VERSION, **input_digests(kind),
+            "mujoco_version": mujoco.__version__, "numpy_version": np.__version__}
 
 
 @lru_cache(maxsize=3)
