@@ -12,7 +12,10 @@ from topoik_robot import db_cli
 from topoik_robot.database import (
     DEFAULT_THRESHOLD,
     FORMAT_VERSION,
+    LIBRARY_THRESHOLD,
+    SCENE_KINDS,
     MotionDatabase,
+    default_database_path,
     filter_indices,
 )
 from topoik_robot.errors import DatabaseError, MotionFileError
@@ -157,7 +160,7 @@ def test_failed_save_does_not_clobber(small_db, character, tmp_path, monkeypatch
         raise OSError("disk full")
 
     monkeypatch.setattr(np, "savez_compressed", boom)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(DatabaseError, match="disk full"):
         small_db.subset([0]).save(path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["db.npz"]  # no temp left
@@ -192,11 +195,105 @@ def test_object_gli_from_mjcf(character, tmp_path: Path) -> None:
     np.testing.assert_allclose(back.interaction.gli_vector(back.points), db.object_gli)
 
 
-def test_default_library(character) -> None:
-    pytest.importorskip("topoik_robot.motions.library")
-    db = MotionDatabase.default("basic", character)
-    assert len(db) > 10
+@pytest.mark.parametrize("kind", SCENE_KINDS)
+def test_default_is_the_shipped_file_never_regenerated(character, kind, monkeypatch) -> None:
+    from topoik_robot.motions import library
+
+    def no_generation(*args, **kwargs):
+        raise AssertionError("MotionDatabase.default must not regenerate")
+
+    monkeypatch.setattr(library, "generate", no_generation)
+    db = MotionDatabase.default(kind, character)
+    assert MotionDatabase.default(kind, character) is db  # read once per process
+    shipped = MotionDatabase.load(default_database_path(kind), character)
+    np.testing.assert_array_equal(db.poses, shipped.poses)
+    assert db.scene == kind and db.normalized == (kind == "basic")
+    assert db.filter_threshold == LIBRARY_THRESHOLD[kind]
     assert db.gli.shape == (len(db), 10)
+    assert (db.object_gli is None) == (kind == "basic")
+
+
+@pytest.mark.parametrize("kind", SCENE_KINDS)
+def test_shipped_default_is_not_stale(kind) -> None:
+    """The shipped file was generated from today's library, keyframes, humanoid and scene
+    models; regenerate with `topoik db build --source default:KIND -o
+    databases/default_KIND.npz` when this fails."""
+    from topoik_robot.motions import library
+
+    db = MotionDatabase.load(default_database_path(kind))
+    now = library.input_digests(kind)
+    assert {"sha256:motions/library.py", "sha256:motions/keyframes.py",
+            "sha256:models/humanoid.xml", f"sha256:models/scene_{kind}.xml"} <= set(now)
+    stored = {k: v for k, v in db.provenance.items() if k.startswith("sha256:")}
+    stale = sorted(k.removeprefix("sha256:") for k in set(now) | set(stored)
+                   if now.get(k) != stored.get(k))
+    assert not stale, f"default_{kind}.npz is stale: {', '.join(stale)} changed; regenerate it"
+    assert db.provenance["library_version"] == library.LIBRARY_VERSION
+
+
+def test_normalized_is_stored_not_inferred_from_the_scene(character, tmp_path) -> None:
+    q = _poses(character, 8)
+    placed = MotionDatabase.from_poses(q, character, scene="basic", normalize=False,
+                                       filter_threshold=None)
+    assert not placed.normalized
+    np.testing.assert_allclose(placed.poses, q)
+    norm = MotionDatabase.from_poses(q, character, filter_threshold=None)
+    assert norm.normalized and norm.subset([0, 1]).normalized
+    for db in (placed, norm):
+        back = MotionDatabase.load(db.save(tmp_path / "n.npz"), character)
+        assert back.normalized == db.normalized
+    # a file claiming normalized records that are not is refused
+    bad = _rewrite(placed.save(tmp_path / "p.npz"), tmp_path / "bad.npz",
+                   normalized=np.array(True))
+    with pytest.raises(DatabaseError, match="bad.npz.*normalized"):
+        MotionDatabase.load(bad, character)
+
+
+@pytest.mark.parametrize("normalize", [True, False])
+def test_version_1_files_infer_normalized_from_the_data(character, tmp_path, normalize) -> None:
+    db = MotionDatabase.from_poses(_poses(character, 8), character, normalize=normalize,
+                                   filter_threshold=None)
+    old = _rewrite(db.save(tmp_path / "db.npz"), tmp_path / "v1.npz",
+                   format_version=np.array(1), normalized=None, provenance_keys=None,
+                   provenance_values=None, import_stat_keys=None, import_stat_values=None)
+    assert MotionDatabase.load(old, character).normalized is normalize
+
+
+def _damaged(good: Path, dst: Path, how: str) -> Path:
+    data = bytearray(good.read_bytes())
+    if how == "truncated":
+        data = data[: len(data) // 2]
+    elif how == "bit-flipped":
+        for i in range(200, len(data) - 200, 997):
+            data[i] ^= 0x10
+    else:
+        data = bytearray()
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+@pytest.mark.parametrize("how", ["truncated", "bit-flipped", "empty"])
+def test_damaged_file_is_one_typed_line_naming_it(small_db, character, tmp_path, how,
+                                                  capsys) -> None:
+    bad = _damaged(small_db.save(tmp_path / "db.npz"), tmp_path / f"{how}.npz", how)
+    with pytest.raises(DatabaseError) as err:
+        MotionDatabase.load(bad, character)
+    assert str(bad) in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(DatabaseError, match=f"{how}.npz"):
+        _cli(["db", "info", str(bad)])
+
+
+def test_build_checks_the_output_path_before_the_work(tmp_path, monkeypatch) -> None:
+    def no_work(*args, **kwargs):
+        raise AssertionError("the work started before the output path was checked")
+
+    monkeypatch.setattr(MotionDatabase, "generate_default", no_work)
+    for out, problem in ((tmp_path / "absent" / "x.npz", "no such folder"),
+                         (tmp_path, "is a folder")):
+        with pytest.raises(DatabaseError, match=problem) as err:
+            _cli(["db", "build", "--source", "default:ladder", "-o", str(out), "-q"])
+        assert str(out) in str(err.value)
+    assert sorted(tmp_path.iterdir()) == []
 
 
 def test_from_mocap_errors(tmp_path: Path, character) -> None:

@@ -1,4 +1,5 @@
-"""The embedded motion library: counts, audit, ranges, placement, topology, determinism."""
+"""The embedded motion library: counts, audit, ranges, support, placement, topology,
+determinism, and the shipped default databases generated from it."""
 
 from __future__ import annotations
 
@@ -8,10 +9,12 @@ import pytest
 from topoik_robot.audit import ContactAudit
 from topoik_robot.character import Character
 from topoik_robot.curves import BodyCurves, object_curves
+from topoik_robot.database import LIBRARY_THRESHOLD, MotionDatabase
 from topoik_robot.errors import UnknownNameError
 from topoik_robot.motions import library
 from topoik_robot.motions.keyframes import interpolate
 from topoik_robot.motions.mirror import Mirror
+from topoik_robot.motions.support import Support
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +88,70 @@ def test_chair_poses_sit_on_the_seat(libs, char):
     assert np.all(root[seated, 2] > 0.55)  # pelvis above the seat, not through it
     standing = root[:, 2] > 0.9             # sit-down/stand-up starts in front of the seat
     assert standing.any() and np.all(root[standing, 0] > 0.15)
+
+
+def _support_failures(kind: str, q, sources, rec_src) -> list[str]:
+    support = Support(kind)
+    bad = []
+    for i, x in enumerate(q):
+        name = sources[rec_src[i]]
+        rule = library.support_rule(kind, name)
+        if not library.supported(rule, support.gaps(x)):
+            bad.append(f"{name}[{i}] ({rule})")
+    return bad
+
+
+@pytest.mark.parametrize("kind", library.KINDS)
+def test_every_posture_is_physically_supported(libs, kind):
+    """Seated primitives: pelvis on the seat (<= 2 cm) and over it; standing: feet on the
+    floor; climbing: hands and feet on rungs (three of four limbs at any time)."""
+    q, sources, rec_src, _, stats = libs[kind]
+    bad = _support_failures(kind, q, sources, rec_src)
+    assert not bad, f"{len(bad)} unsupported postures: {bad[:5]}"
+    assert stats["dropped_support"] <= 0.1 * stats["generated"]
+    rules = {library.support_rule(kind, s) for s in sources}
+    assert rules <= {"feet", "one_foot", "seated", "climbing"}
+
+
+@pytest.mark.parametrize("kind", library.KINDS)
+def test_shipped_defaults_are_supported_and_clean(kind):
+    db = MotionDatabase.default(kind)
+    assert not _support_failures(kind, db.poses, db.sources, db.record_source)
+    audit = ContactAudit(kind)
+    assert all(audit.check(x, tolerance=0.01).ok for x in db.poses)
+
+
+def test_support_rules_see_the_floor_seat_and_rungs(char):
+    q = char.standing_pose()
+    q[2] -= char.lowest_point(q)
+    g = Support("basic").gaps(q)
+    assert g.rests("lfoot_floor") and g.rests("rfoot_floor") and not g.seated
+    up = q.copy()
+    up[2] += 0.05  # 5 cm over the floor: not standing
+    assert not library.supported("feet", Support("basic").gaps(up))
+    chair = Support("chair")
+    db = MotionDatabase.default("chair")
+    sat = db.poses[db.sources.index("seated_idle") == db.record_source][0]
+    assert chair.gaps(sat).seated
+    hover, off = sat.copy(), sat.copy()
+    hover[2] += 0.03  # 3 cm over the seat: hovering
+    off[0] += 0.35    # pelvis in front of the seat
+    assert not chair.gaps(hover).seated and not chair.gaps(off).seated
+
+
+@pytest.mark.parametrize("kind", library.KINDS)
+def test_regenerated_default_is_equivalent_to_the_shipped_one(libs, char, kind):
+    """What `topoik db build --source default:KIND` gives on this machine: about the shipped
+    database's records (MuJoCo/numpy rounding may keep or drop borderline frames)."""
+    q, sources, rec_src, rec_frm, _ = libs[kind]
+    regen = MotionDatabase.from_poses(q, char, scene=kind, sources=sources,
+                                      record_source=rec_src, record_frame=rec_frm,
+                                      filter_threshold=LIBRARY_THRESHOLD[kind])
+    shipped = MotionDatabase.default(kind)
+    assert abs(len(regen) - len(shipped)) <= 0.03 * len(shipped)
+    assert regen.sources == shipped.sources and regen.normalized == shipped.normalized
+    audit = ContactAudit(kind)
+    assert all(audit.check(x, tolerance=0.01).ok for x in regen.poses)
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -317,7 +317,7 @@ class TopologyIK:
         self.n_topology = int(min(n_topology or max(4 * self.k, 200), len(db)))
         self.max_step = float(max_step)
         self.tolerance = float(tolerance)
-        self.normalized = db.scene == "basic"
+        self.normalized = db.normalized
         self._kin = _Kinematics(db)
         self._vectors = pose_to_vector(db.poses)
         # GLI plans over the character points themselves (derivative w.r.t. every point);
