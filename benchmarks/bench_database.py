@@ -2,6 +2,8 @@
 
 Run:  python benchmarks/bench_database.py [N]
 Prints postures per second for each stage on one core; target >= 20,000 /s for FK + GLI.
+Then the contact-resolving import of all of ``asfamc/`` (targets: >= 2,000 frames/s with
+resolution, >= 99.5 % free of self-penetration > 1 cm, median displacement <= 1.5 cm).
 Uses real CMU poses when ../shared/data/cmu is present, else random in-range poses.
 """
 
@@ -64,5 +66,60 @@ def main() -> None:
         print(f"{name:34s} {t:8.3f} {n / t:12,.0f}")
 
 
+
+
+def contact_resolution() -> None:
+    """Contact-resolving import of every clip of ``asfamc/`` (every 4th frame, no filter):
+    frames/s with and without resolution, frames moved and dropped, displacements, and the
+    self-penetration-free rate at 1 cm (ContactAudit "basic", self pairs) before and after."""
+    from topoik_robot.audit import ContactAudit
+    from topoik_robot.motions import retarget_file
+    from topoik_robot.motions.resolve import ImportResolver
+
+    if not (CMU / "asfamc").is_dir():
+        print("contact resolution: CMU mocap not found, skipped")
+        return
+    ch = Character()
+    clips = [retarget_file(p, ch, subsample=4).poses for p in sorted((CMU / "asfamc").glob("*/*.amc"))]
+    raw = np.concatenate(clips)
+    resolver = ImportResolver(ch)
+    t = time.perf_counter()
+    kept = [resolver(q) for q in clips]
+    t_resolve = time.perf_counter() - t
+    resolved = np.concatenate([q[k] for k, q in kept])
+    audit = ContactAudit("basic")
+
+    def free(q: np.ndarray) -> float:
+        ma = audit.check_many(q, tolerance=0.01)
+        return float(np.mean([not f.of_kind("self") for f in ma.frames]))
+
+    st = resolver.stats.as_dict(resolver.max_displacement)
+    n = len(raw)
+    print(f"\ncontact-resolving import: {len(clips)} clips, {n} frames (every 4th)")
+    print(f"  resolution only     {t_resolve:8.2f} s  {n / t_resolve:10,.0f} frames/s")
+    print(f"  moved {int(st['moved'])} ({st['moved'] / n:.1%}), dropped {int(st['dropped'])} "
+          f"({st['dropped'] / n:.1%})")
+    print(f"  displacement of moved frames: median {st['median_displacement_m'] * 100:.2f} cm, "
+          f"max {st['max_displacement_m'] * 100:.2f} cm")
+    print(f"  free of self-penetration > 1 cm: raw {free(raw):.2%}, resolved {free(resolved):.2%}")
+
+
+def timed_import(n_files: int = 0) -> None:
+    """MotionDatabase.from_asf_amc on all of asfamc/ with and without resolution."""
+    if not (CMU / "asfamc").is_dir():
+        return
+    files = sorted((CMU / "asfamc").glob("*/*.amc"))
+    for resolve in (False, True):
+        t = time.perf_counter()
+        db = MotionDatabase.from_asf_amc(None, files, filter_threshold=None, progress=False,
+                                         resolve_contacts=resolve)
+        dt = time.perf_counter() - t
+        frames = int(db.import_stats.get("frames", len(db)))
+        print(f"  from_asf_amc resolve_contacts={resolve!s:5s} {dt:7.2f} s  "
+              f"{frames / dt:8,.0f} frames/s (retargeting included)")
+
+
 if __name__ == "__main__":
     main()
+    contact_resolution()
+    timed_import()

@@ -1,56 +1,99 @@
-"""Real CMU clips retargeted onto the humanoid are (almost) free of self-penetration.
+"""Real CMU clips retargeted onto the humanoid: raw, and through the contact-resolving import.
 
 Every 4th frame of every clip in ``asfamc/`` (about 8300 frames) is audited in scene
 "basic"; a frame fails when two character parts overlap deeper than 1 cm (floor contacts
-do not count). The measured rate and the worst pairs are printed (run with ``-s``).
+do not count). The measured rates and the worst pairs are printed (run with ``-s``).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
-from topoik_robot.audit import ContactAudit, MotionAudit
+from topoik_robot.audit import ContactAudit
 from topoik_robot.motions import retarget_file
+from topoik_robot.motions.resolve import MAX_DISPLACEMENT, ImportResolver
 
 CMU = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cmu"
 
 
 @pytest.fixture(scope="module")
-def audit_all(character) -> tuple[MotionAudit, int]:
+def clips(character) -> list[np.ndarray]:
     if not (CMU / "asfamc").is_dir():
         pytest.skip("CMU mocap not found at ../shared/data/cmu")
-    poses = [retarget_file(p, character, subsample=4).poses
-             for p in sorted((CMU / "asfamc").glob("*/*.amc"))]
-    q = np.concatenate(poses)
-    return ContactAudit("basic").check_many(q, tolerance=0.01), len(poses)
+    return [retarget_file(p, character, subsample=4).poses
+            for p in sorted((CMU / "asfamc").glob("*/*.amc"))]
 
 
-def _free_rate(audit_all) -> float:
-    ma, n_clips = audit_all
+def _self_free_rate(poses: np.ndarray, label: str) -> float:
+    ma = ContactAudit("basic").check_many(poses, tolerance=0.01)
     for f in ma.frames:  # self contacts only
         f.penetrations = f.of_kind("self")
     free = 1.0 - ma.penetration_rate
-    print(f"\nCMU asfamc ({n_clips} clips, {len(ma.frames)} frames, every 4th): "
+    print(f"\nCMU asfamc {label} ({len(ma.frames)} frames, every 4th): "
           f"{free:.2%} free of self-penetration deeper than 1 cm")
     for pair, count, depth in ma.worst_pairs(8):
         print(f"  {pair:26s} {count:5d} frames  max {depth * 100:.1f} cm")
-    assert len(ma.frames) > 5000
     return free
 
 
-def test_cmu_self_penetration_rate_does_not_regress(audit_all) -> None:
-    # Measured 93.7 % (Dec 2026); the geometry and retargeting must not fall behind it.
-    assert _free_rate(audit_all) >= 0.935
+def test_raw_cmu_self_penetration_stays_in_its_band(clips) -> None:
+    """Regression band of the raw retargeted geometry: measured 93.7 % (Dec 2026); the
+    rest (feet crossing, hands on hips and thighs, claps) is in the source data at these
+    body proportions, and the contact-resolving import below removes it."""
+    q = np.concatenate(clips)
+    assert len(q) > 5000
+    assert _self_free_rate(q, "raw") >= 0.935
 
 
-@pytest.mark.xfail(strict=True, reason="target 98 %, measured 93.7 %: the remaining overlaps "
-                   "(feet crossing, hands on hips/thighs, upper arm on chest) are in the "
-                   "source data at these body proportions; see README")
-def test_cmu_self_penetration_rate_meets_target(audit_all) -> None:
-    assert _free_rate(audit_all) >= 0.98
+@pytest.fixture(scope="module")
+def resolved(character, clips):
+    resolver = ImportResolver(character)
+    out = [resolver(q) for q in clips]
+    return resolver, out
+
+
+def test_resolved_import_is_penetration_free(resolved) -> None:
+    resolver, out = resolved
+    q = np.concatenate([p[k] for k, p in out])
+    st = resolver.stats.as_dict(resolver.max_displacement)
+    print(f"\nresolved import: {int(st['moved'])} of {int(st['frames'])} frames moved, "
+          f"{int(st['dropped'])} dropped; displacement median "
+          f"{st['median_displacement_m'] * 100:.2f} cm, max {st['max_displacement_m'] * 100:.2f} cm")
+    assert _self_free_rate(q, "resolved") >= 0.995
+    assert st["moved"] > 0.01 * st["frames"]          # the raw data did need it
+    assert st["dropped"] <= 0.03 * st["frames"]       # and most of it could be resolved
+    assert st["median_displacement_m"] <= 0.015
+    assert st["max_displacement_m"] <= MAX_DISPLACEMENT + 1e-9
+
+
+def test_touching_stays_touching(character, clips, resolved) -> None:
+    """Claps: palms that went through each other end at about distance 0, not apart."""
+    _, out = resolved
+    model = mujoco.MjModel.from_xml_path(str(character.path))
+    data = mujoco.MjData(model)
+    a, b = model.geom("lhand_palm").id, model.geom("rhand_palm").id
+
+    def palms(q: np.ndarray) -> float:
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        return mujoco.mj_geomDistance(model, data, a, b, 1.0, np.zeros(6))
+
+    before, after = [], []
+    for raw, (keep, res) in zip(clips, out, strict=True):
+        for i in np.flatnonzero(keep):
+            d0 = palms(raw[i])
+            if d0 < -0.01:
+                before.append(d0)
+                after.append(palms(res[i]))
+    print(f"\n{len(before)} clapping frames: palms {np.median(before) * 100:.1f} cm -> "
+          f"{np.median(after) * 100:.2f} cm (median)")
+    assert len(before) >= 5
+    after = np.asarray(after)
+    assert np.all(after >= -0.01) and np.median(np.abs(after)) <= 0.005
 
 
 def test_rest_and_standing_pose_clean(character) -> None:

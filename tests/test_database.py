@@ -348,3 +348,25 @@ def test_records_between_follow_the_clip_either_way(character) -> None:
     np.testing.assert_array_equal(db.records_between(0, 0), [0, 2])  # back to frame 0
     np.testing.assert_array_equal(db.records_between(1, 3), [1, 4])  # only clip "b"
     np.testing.assert_array_equal(db.records_between(3, 9), [3])
+
+
+def test_resolving_import_reports_and_raw_keeps_frames(tmp_path: Path, capsys) -> None:
+    """`db build` resolves contacts by default and says so (build summary, db info);
+    `--raw` keeps every retargeted frame."""
+    clips = sorted((CMU / "asfamc").glob("*/*.amc"))
+    if not clips:
+        pytest.skip("CMU mocap not found at ../shared/data/cmu")
+    src = f"asfamc:{clips[0].parent}"
+    out, raw = tmp_path / "db.npz", tmp_path / "raw.npz"
+    assert _cli(["db", "build", "--source", src, "-o", str(out), "--subsample", "8",
+                 "--threshold", "0"]) == 0
+    assert "moved out of penetration" in capsys.readouterr().out
+    assert _cli(["db", "build", "--source", src, "-o", str(raw), "--subsample", "8",
+                 "--threshold", "0", "--raw", "-q"]) == 0
+    db, rdb = MotionDatabase.load(out), MotionDatabase.load(raw)
+    st = db.import_stats
+    assert rdb.import_stats == {} and st["frames"] == len(rdb)
+    assert len(db) == st["frames"] - st["dropped"]
+    assert 0 <= st["median_displacement_m"] <= st["max_displacement_m"] <= 0.05 + 1e-9
+    assert _cli(["db", "info", str(out), "--no-audit"]) == 0
+    assert f"{int(st['frames'])} frames imported" in capsys.readouterr().out

@@ -288,27 +288,43 @@ class MotionDatabase:
         scene: str | Path = "basic",
         progress: bool = True,
         asf: str | Path | None = None,
+        resolve_contacts: bool = True,
     ) -> MotionDatabase:
         """Build from mocap files, dispatching on extension (``.amc`` with its ``.asf`` next
-        to it or ``asf``, ``.bvh``); a directory stands for every such file below it."""
+        to it or ``asf``, ``.bvh``); a directory stands for every such file below it.
+
+        ``resolve_contacts`` (default): every frame that penetrates itself deeper than 1 cm
+        is projected to the nearest penetration-free posture, and frames that would need
+        more than 5 cm are dropped (:mod:`topoik_robot.motions.resolve`); the counts and
+        displacements are in :attr:`import_stats` (and ``topoik db info``). False keeps
+        the raw retargeted frames."""
+        from .motions.resolve import ImportResolver
         from .motions.retarget import retarget_file
 
         files = _expand(paths)
         char = character or Character()
+        resolver = ImportResolver(char) if resolve_contacts else None
         poses, rs, rf, names = [], [], [], []
         for path in progress_bar(files, "importing", progress, unit="file"):
             r = retarget_file(path, char, subsample=subsample, asf=asf)
-            if len(r) == 0:
+            q, frames = r.poses, r.frames
+            if resolver is not None and len(q):
+                keep, q = resolver(q)
+                q, frames = q[keep], frames[keep]
+            if len(q) == 0:
                 continue
-            poses.append(r.poses)
-            rs.append(np.full(len(r), len(names)))
-            rf.append(r.frames)
+            poses.append(q)
+            rs.append(np.full(len(q), len(names)))
+            rf.append(frames)
             names.append(r.source)
         if not poses:
             raise DatabaseError("empty motion database: the files gave no frames")
-        return cls.from_poses(np.concatenate(poses), char, scene=scene, sources=names,
-                              record_source=np.concatenate(rs),
-                              record_frame=np.concatenate(rf), filter_threshold=filter_threshold)
+        db = cls.from_poses(np.concatenate(poses), char, scene=scene, sources=names,
+                            record_source=np.concatenate(rs),
+                            record_frame=np.concatenate(rf), filter_threshold=filter_threshold)
+        if resolver is not None:
+            db.import_stats = resolver.stats.as_dict(resolver.max_displacement)
+        return db
 
     @classmethod
     def from_asf_amc(
@@ -321,12 +337,14 @@ class MotionDatabase:
         filter_threshold: float | None = DEFAULT,
         scene: str | Path = "basic",
         progress: bool = True,
+        resolve_contacts: bool = True,
     ) -> MotionDatabase:
-        """Build from AMC clips of one ASF skeleton (``asf`` None: the ``.asf`` next to each)."""
+        """Build from AMC clips of one ASF skeleton (``asf`` None: the ``.asf`` next to each);
+        ``resolve_contacts`` as in :meth:`from_mocap`."""
         files = _expand(amc_paths, (".amc",))
         return cls.from_mocap(files, character, subsample=subsample,
                               filter_threshold=filter_threshold, scene=scene,
-                              progress=progress, asf=asf)
+                              progress=progress, asf=asf, resolve_contacts=resolve_contacts)
 
     @classmethod
     def from_bvh(
@@ -338,11 +356,14 @@ class MotionDatabase:
         filter_threshold: float | None = DEFAULT,
         scene: str | Path = "basic",
         progress: bool = True,
+        resolve_contacts: bool = True,
     ) -> MotionDatabase:
-        """Build from cgspeed CMU BVH files (the synthetic first T-pose frame is skipped)."""
+        """Build from cgspeed CMU BVH files (the synthetic first T-pose frame is skipped);
+        ``resolve_contacts`` as in :meth:`from_mocap`."""
         files = _expand(paths, (".bvh",))
         return cls.from_mocap(files, character, subsample=subsample,
-                              filter_threshold=filter_threshold, scene=scene, progress=progress)
+                              filter_threshold=filter_threshold, scene=scene, progress=progress,
+                              resolve_contacts=resolve_contacts)
 
     @classmethod
     def default(cls, kind: str = "basic", character: Character | None = None) -> MotionDatabase:

@@ -32,12 +32,13 @@ def _build(args: argparse.Namespace) -> int:
     elif kind == "asfamc":
         db = MotionDatabase.from_asf_amc(None, Path(value), subsample=args.subsample,
                                          filter_threshold=threshold, scene=args.scene,
-                                         progress=not args.quiet)
+                                         progress=not args.quiet,
+                                         resolve_contacts=not args.raw)
     else:
         paths = [Path(p) for p in value.split(",") if p]
         db = MotionDatabase.from_bvh(paths, subsample=args.subsample,
                                      filter_threshold=threshold, scene=args.scene,
-                                     progress=not args.quiet)
+                                     progress=not args.quiet, resolve_contacts=not args.raw)
     out = db.save(args.output)
     if not args.quiet:
         print(f"wrote {out}: {len(db)} records from {len(db.sources)} sources, scene {db.scene}"
@@ -126,6 +127,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                             "default:KIND; 0 keeps everything)")
     build.add_argument("--scene", default="basic",
                        help="scene of the records: basic (normalized), chair, ladder")
+    build.add_argument("--raw", action="store_true",
+                       help="keep imported mocap frames as retargeted (default: frames "
+                            "penetrating themselves deeper than 1 cm are moved to the nearest "
+                            "penetration-free posture, or dropped if that needs > 5 cm)")
     build.add_argument("-q", "--quiet", action="store_true",
                        help="no progress and no summary; only errors")
     build.set_defaults(func=_build)

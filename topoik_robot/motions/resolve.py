@@ -1,0 +1,93 @@
+"""Contact-resolving import: imported mocap frames projected out of self-penetration.
+
+Real mocap retargeted onto the humanoid's body proportions overlaps itself in a few frames
+(claps, crossed feet, a hand on the hip: the source actor is slimmer than the capsules).
+:class:`ImportResolver` checks each frame with the solver's own contact constraints
+(:class:`topoik_robot.contacts.ContactConstraints`, clearance 0): a frame whose deepest pair
+penetrates by more than :data:`TOLERANCE` (the audit's 1 cm) is projected by
+:func:`topoik_robot.contacts.resolve_contacts` to the nearest penetration-free posture in
+the full joint space, keeping the root, hands and feet closest. With clearance 0 touching
+stays touching: clapping hands end at distance about 0, not pushed apart. A frame that
+needs more than ``max_displacement`` (5 cm of joint-position displacement) to resolve is
+dropped and counted, not kept. Frames within the tolerance are not touched (the cheap
+check is all they cost).
+
+The character's own model is used, so the pairs are the character's self contacts: an
+imported clip is placed by its actor, not on the scene's floor or furniture.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from ..character import Character
+
+#: Penetration depth (m) above which an imported frame is resolved (the audit's tolerance).
+TOLERANCE = 0.01
+#: Largest joint-position displacement (m) a resolution may make; beyond it the frame is
+#: dropped.
+MAX_DISPLACEMENT = 0.05
+
+
+@dataclass
+class ResolveStats:
+    """Counts of an import: ``frames`` seen, ``moved`` (resolved and kept), ``dropped``
+    (unresolvable), and the joint-position displacement (m) of each moved frame."""
+
+    frames: int = 0
+    moved: int = 0
+    dropped: int = 0
+    displacements: list[float] = field(default_factory=list)
+
+    def as_dict(self, max_allowed: float) -> dict[str, float]:
+        d = np.asarray(self.displacements, dtype=float)
+        return {"frames": float(self.frames), "moved": float(self.moved),
+                "dropped": float(self.dropped),
+                "median_displacement_m": float(np.median(d)) if d.size else 0.0,
+                "max_displacement_m": float(d.max()) if d.size else 0.0,
+                "max_allowed_m": float(max_allowed)}
+
+
+class ImportResolver:
+    """Resolves imported poses (T, nq) of ``character``; accumulates :class:`ResolveStats`."""
+
+    def __init__(self, character: Character, *, tolerance: float = TOLERANCE,
+                 max_displacement: float = MAX_DISPLACEMENT) -> None:
+        from ..contacts import ContactConstraints
+
+        self.constraints = ContactConstraints(character.model, clearance=0.0)
+        self.tolerance = float(tolerance)
+        self.max_displacement = float(max_displacement)
+        self.stats = ResolveStats()
+
+    def _min_distance(self, q: np.ndarray) -> float:
+        """The smallest signed distance (m) of a near pair: collision only, none of the
+        Jacobians :meth:`ContactConstraints.compute` builds (most frames stop here)."""
+        m, d = self.constraints.model, self.constraints.data
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        return float(d.contact.dist[: d.ncon].min()) if d.ncon else float("inf")
+
+    def __call__(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(kept (T,) bool, poses (T, nq))``: the resolved poses, and which to keep."""
+        from ..contacts import resolve_contacts
+
+        out = np.array(poses, dtype=float)
+        keep = np.ones(len(out), dtype=bool)
+        for i, q in enumerate(out):
+            if self._min_distance(q) >= -self.tolerance:
+                continue
+            res = resolve_contacts(self.constraints, q, max_displacement=self.max_displacement)
+            if res.ok and res.min_distance >= -self.tolerance:
+                out[i] = res.qpos
+                self.stats.moved += 1
+                self.stats.displacements.append(res.displacement)
+            else:
+                keep[i] = False
+                self.stats.dropped += 1
+        self.stats.frames += len(out)
+        return keep, out
