@@ -53,7 +53,7 @@ DEFAULT_SUBSAMPLE = 4
 #: Thresholds (m^2) for the embedded libraries, chosen so the filtered databases have about
 #: the sizes of the paper's Table 2 experiments (basic 1400, chair 331, ladder 170). The
 #: generated libraries sample their primitives densely, so they reduce more than mocap.
-LIBRARY_THRESHOLD = {"basic": 0.017, "chair": 0.032, "ladder": 0.12}
+LIBRARY_THRESHOLD = {"basic": 0.017, "chair": 0.048, "ladder": 0.12}
 _MAGIC = "topoik-motion-database"
 SCENE_KINDS = ("basic", "chair", "ladder")
 

@@ -464,11 +464,12 @@ def _chair_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
                    "l": ("thorax", p((-0.12, 0.09, 0.38), 0.01), (0.06, 0.33, 0.36),
                          (-0.14, 0.0, 0.4))}
     # leaning back slides the pelvis forward on the seat, so the back meets the backrest
-    # instead of going through it
+    # instead of going through it; leaning a little to the right (the mirror: to the left)
     back = dict(seated, root=(0.04, 0, 0.62), pelvis=p((0.04, 0, 0.62), 0.005),
-                tilt=(0, a(-10), 0), spine=(a(-8), 0, 0))
+                tilt=(0, a(-10), 0), spine=(a(-8), a(6), a(10)))
     prims.append(("lean_back", [seated, back, dict(back, hands=behind_head),
-                                dict(back, hands=behind_head, neck=(a(-10), 0, a(20))), back,
+                                dict(back, hands={"r": behind_head["r"], "l": thigh_l},
+                                     neck=(a(-10), 0, a(20))), back,
                                 seated], v.frames([9, 9, 9, 9, 9])))
 
     # forearms rest on the thighs' upper side (elbow above the thigh, not in it)
