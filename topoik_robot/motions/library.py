@@ -7,9 +7,12 @@ angles, hand and foot targets); every key is authored by a small damped-least-sq
 (:mod:`.pose_ik`) that also pushes limbs out of contact in the kind's scene; keys are
 eased (:mod:`.keyframes`); each primitive is played in several seeded variations
 (amplitude, target jitter, timing) and, mirrored left-right (:mod:`.mirror`), once more
-as its own source ``<name>~mirror``. Every pose is finally judged by
-:class:`~topoik_robot.audit.ContactAudit` (tolerance 1 cm) and the joint ranges; failures
-are dropped and counted (``generate(..., stats=d)`` fills ``d``).
+as its own source ``<name>~mirror``. Every pose is finally judged by the joint ranges,
+by its primitive's physical support rule (:data:`SUPPORT_RULES`: seated on the seat,
+standing on the floor, climbing on the rungs; :mod:`.support`) and by
+:class:`~topoik_robot.audit.ContactAudit` (tolerance 1 cm); failures are dropped and
+counted (``generate(..., stats=d)`` fills ``d``). Seated postures and the repair of
+interpolated frames keep the authored root, so no pelvis slides off the seat.
 
 Placement: ``basic`` poses are normalized (root at x = y = 0, heading 0) and put on the
 floor; ``chair`` poses sit in ``scene_chair.xml`` (seat centred at the origin, sitter
@@ -40,7 +43,7 @@ from .mirror import Mirror
 from .pose_ik import ARM, LEG, SPINE, Clearance, PoseIK, chain
 from .support import Gaps, Support
 
-#: bump when any primitive, variation or filter changes (database caches key on it)
+#: bump when any primitive, variation or filter changes (recorded in the shipped databases)
 LIBRARY_VERSION = "1.1.0"
 KINDS = ("basic", "chair", "ladder")
 #: minimum number of raw postures per kind (paper Table 1: 4539, 1034, 360)
