@@ -360,7 +360,9 @@ def test_resolving_import_reports_and_raw_keeps_frames(tmp_path: Path, capsys) -
     out, raw = tmp_path / "db.npz", tmp_path / "raw.npz"
     assert _cli(["db", "build", "--source", src, "-o", str(out), "--subsample", "8",
                  "--threshold", "0"]) == 0
-    assert "moved out of penetration" in capsys.readouterr().out
+    printed = capsys.readouterr()
+    assert "moved out of penetration" in printed.out
+    assert "importing: " in printed.err and " files in " in printed.err  # progress
     assert _cli(["db", "build", "--source", src, "-o", str(raw), "--subsample", "8",
                  "--threshold", "0", "--raw", "-q"]) == 0
     db, rdb = MotionDatabase.load(out), MotionDatabase.load(raw)
@@ -370,3 +372,17 @@ def test_resolving_import_reports_and_raw_keeps_frames(tmp_path: Path, capsys) -
     assert 0 <= st["median_displacement_m"] <= st["max_displacement_m"] <= 0.05 + 1e-9
     assert _cli(["db", "info", str(out), "--no-audit"]) == 0
     assert f"{int(st['frames'])} frames imported" in capsys.readouterr().out
+
+
+def test_progress_lines_in_a_log(capsys, monkeypatch) -> None:
+    """Long work is never silent: in a log (stderr not a terminal) a line per interval and
+    one at the end; nothing when disabled."""
+    from topoik_robot import _progress
+
+    monkeypatch.setattr(_progress, "_LOG_EVERY", 0.0)
+    assert list(_progress.progress(range(5), "stage", unit="clip")) == list(range(5))
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "stage: 1/5 clips" and lines[-1].startswith("stage: 5/5 clips in ")
+    assert "\r" not in "".join(lines)
+    assert list(_progress.progress(range(5), "quiet", enabled=False)) == list(range(5))
+    assert capsys.readouterr().err == ""
