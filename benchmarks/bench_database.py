@@ -71,7 +71,8 @@ def main() -> None:
 def contact_resolution() -> None:
     """Contact-resolving import of every clip of ``asfamc/`` (every 4th frame, no filter):
     frames/s with and without resolution, frames moved and dropped, displacements, and the
-    self-penetration-free rate at 1 cm (ContactAudit "basic", self pairs) before and after."""
+    penetration-free rates at 1 cm (ContactAudit "basic": self pairs, and any pair with the
+    floor) before and after."""
     from topoik_robot.audit import ContactAudit
     from topoik_robot.motions import retarget_file
     from topoik_robot.motions.resolve import ImportResolver
@@ -89,9 +90,10 @@ def contact_resolution() -> None:
     resolved = np.concatenate([q[k] for k, q in kept])
     audit = ContactAudit("basic")
 
-    def free(q: np.ndarray) -> float:
+    def free(q: np.ndarray) -> str:
         ma = audit.check_many(q, tolerance=0.01)
-        return float(np.mean([not f.of_kind("self") for f in ma.frames]))
+        self_free = np.mean([not f.of_kind("self") for f in ma.frames])
+        return f"{self_free:.2%} of self-penetration, {1 - ma.penetration_rate:.2%} of any"
 
     st = resolver.stats.as_dict(resolver.max_displacement)
     n = len(raw)
@@ -101,7 +103,8 @@ def contact_resolution() -> None:
           f"({st['dropped'] / n:.1%})")
     print(f"  displacement of moved frames: median {st['median_displacement_m'] * 100:.2f} cm, "
           f"max {st['max_displacement_m'] * 100:.2f} cm")
-    print(f"  free of self-penetration > 1 cm: raw {free(raw):.2%}, resolved {free(resolved):.2%}")
+    print(f"  raw frames free of {free(raw)} (floor included) deeper than 1 cm")
+    print(f"  resolved frames free of {free(resolved)} deeper than 1 cm")
 
 
 def timed_import(n_files: int = 0) -> None:

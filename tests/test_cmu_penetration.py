@@ -28,16 +28,19 @@ def clips(character) -> list[np.ndarray]:
             for p in sorted((CMU / "asfamc").glob("*/*.amc"))]
 
 
-def _self_free_rate(poses: np.ndarray, label: str) -> float:
+def _free_rates(poses: np.ndarray, label: str) -> tuple[float, float]:
+    """Fractions of frames free of self-penetration, and of any penetration (floor
+    included), deeper than 1 cm."""
     ma = ContactAudit("basic").check_many(poses, tolerance=0.01)
+    any_free = 1.0 - ma.penetration_rate
     for f in ma.frames:  # self contacts only
         f.penetrations = f.of_kind("self")
     free = 1.0 - ma.penetration_rate
-    print(f"\nCMU asfamc {label} ({len(ma.frames)} frames, every 4th): "
-          f"{free:.2%} free of self-penetration deeper than 1 cm")
+    print(f"\nCMU asfamc {label} ({len(ma.frames)} frames, every 4th): {free:.2%} free of "
+          f"self-penetration deeper than 1 cm, {any_free:.2%} of any (floor included)")
     for pair, count, depth in ma.worst_pairs(8):
         print(f"  {pair:26s} {count:5d} frames  max {depth * 100:.1f} cm")
-    return free
+    return free, any_free
 
 
 def test_raw_cmu_self_penetration_stays_in_its_band(clips) -> None:
@@ -46,7 +49,7 @@ def test_raw_cmu_self_penetration_stays_in_its_band(clips) -> None:
     body proportions, and the contact-resolving import below removes it."""
     q = np.concatenate(clips)
     assert len(q) > 5000
-    assert _self_free_rate(q, "raw") >= 0.935
+    assert _free_rates(q, "raw")[0] >= 0.935
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +66,8 @@ def test_resolved_import_is_penetration_free(resolved) -> None:
     print(f"\nresolved import: {int(st['moved'])} of {int(st['frames'])} frames moved, "
           f"{int(st['dropped'])} dropped; displacement median "
           f"{st['median_displacement_m'] * 100:.2f} cm, max {st['max_displacement_m'] * 100:.2f} cm")
-    assert _self_free_rate(q, "resolved") >= 0.995
+    self_free, any_free = _free_rates(q, "resolved")
+    assert self_free >= 0.995 and any_free >= 0.995
     assert st["moved"] > 0.01 * st["frames"]          # the raw data did need it
     assert st["dropped"] <= 0.03 * st["frames"]       # and most of it could be resolved
     assert st["median_displacement_m"] <= 0.015

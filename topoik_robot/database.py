@@ -301,17 +301,17 @@ class MotionDatabase:
         """Build from mocap files, dispatching on extension (``.amc`` with its ``.asf`` next
         to it or ``asf``, ``.bvh``); a directory stands for every such file below it.
 
-        ``resolve_contacts`` (default): every frame that penetrates itself deeper than 1 cm
-        is projected to the nearest penetration-free posture, and frames that would need
-        more than 5 cm are dropped (:mod:`topoik_robot.motions.resolve`); the counts and
-        displacements are in :attr:`import_stats` (and ``topoik db info``). False keeps
-        the raw retargeted frames."""
+        ``resolve_contacts`` (default): every frame that penetrates itself or the scene
+        (floor, object) deeper than 1 cm is projected to the nearest penetration-free
+        posture, and frames that would need more than 5 cm are dropped
+        (:mod:`topoik_robot.motions.resolve`); the counts and displacements are in
+        :attr:`import_stats` (and ``topoik db info``). False keeps the raw retargeted frames."""
         from .motions.resolve import ImportResolver
         from .motions.retarget import retarget_file
 
         files = _expand(paths)
         char = character or Character()
-        resolver = ImportResolver(char) if resolve_contacts else None
+        resolver = ImportResolver(char, scene) if resolve_contacts else None
         poses, rs, rf, names = [], [], [], []
         for path in progress_bar(files, "importing", progress, unit="file"):
             r = retarget_file(path, char, subsample=subsample, asf=asf)

@@ -7,6 +7,7 @@ so a truncated or edited file is an error naming the file and line, never a part
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,7 +35,11 @@ class AmcMotion:
 
 
 def read_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcMotion:
-    """Parse an AMC file against its skeleton; raises :class:`MotionFileError` on any defect."""
+    """Parse an AMC file against its skeleton; raises :class:`MotionFileError` on any defect.
+
+    A file in the canonical layout (every frame: its number, then the same bone lines in
+    the same order) is read block-wise, vectorized; anything else, and every defect, goes
+    through the line-by-line reader, which names the offending line."""
     path = Path(path)
     try:
         lines = path.read_text(encoding="latin-1").splitlines()
@@ -42,6 +47,46 @@ def read_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcMotion:
         raise MotionFileError(path, None, f"cannot read file: {exc.strerror}") from exc
     widths = {"root": len(skeleton.root_order)}
     widths.update({n: len(b.dofs) for n, b in skeleton.bones.items() if b.dofs})
+    fast = _read_blocks(path, lines, widths)
+    return fast if fast is not None else _read_lines(path, lines, skeleton, widths)
+
+
+def _read_blocks(path: Path, lines: list[str], widths: dict[str, int]) -> AmcMotion | None:
+    """The canonical layout, vectorized; None if the file is not exactly in it."""
+    data = [ln.strip() for ln in lines]
+    data = [ln for ln in data if ln and not ln.startswith(("#", ":"))]
+    block = len(widths) + 1
+    if not data or len(data) % block:
+        return None
+    numbers = data[::block]
+    if not all(n.isdigit() for n in numbers):
+        return None
+    frame_numbers = np.array([int(n) for n in numbers])
+    if frame_numbers.size > 1 and np.any(np.diff(frame_numbers) != 1):
+        return None
+    first = [ln.split(None, 1)[0] for ln in data[1:block]]
+    if sorted(first) != sorted(widths):
+        return None
+    values: dict[str, np.ndarray] = {}
+    n = frame_numbers.size
+    for k, name in enumerate(first, start=1):
+        rows = data[k::block]
+        if any(not r.startswith(name) or r[len(name):len(name) + 1] not in (" ", "\t")
+               for r in rows):
+            return None
+        try:
+            flat = np.array(" ".join(r[len(name):] for r in rows).split(), dtype=float)
+        except ValueError:
+            return None
+        if flat.size != n * widths[name] or not np.all(np.isfinite(flat)):
+            return None
+        values[name] = flat.reshape(n, widths[name])
+    return AmcMotion(path=path, values={m: values[m] for m in widths}, frame_numbers=frame_numbers)
+
+
+def _read_lines(path: Path, lines: list[str], skeleton: AsfSkeleton,
+                widths: dict[str, int]) -> AmcMotion:
+    """Line by line, naming the line of the first defect."""
     order = list(widths)
     rows: dict[str, list[list[float]]] = {n: [] for n in order}
     frame_numbers: list[int] = []
@@ -93,7 +138,7 @@ def read_amc(path: str | Path, skeleton: AsfSkeleton) -> AmcMotion:
             vals = [float(t) for t in tokens[1:]]
         except ValueError as exc:
             raise MotionFileError(path, lineno, f"bad number in line for {name!r}") from exc
-        if not np.all(np.isfinite(vals)):
+        if not all(map(math.isfinite, vals)):  # per value: np.isfinite per line was 1/3 of import
             raise MotionFileError(path, lineno, f"non-finite value for {name!r}")
         current[name] = vals
     if current is None:
