@@ -288,8 +288,10 @@ def test_build_checks_the_output_path_before_the_work(tmp_path, monkeypatch) -> 
         raise AssertionError("the work started before the output path was checked")
 
     monkeypatch.setattr(MotionDatabase, "generate_default", no_work)
-    for out, problem in ((tmp_path / "absent" / "x.npz", "no such folder"),
-                         (tmp_path, "is a folder")):
+    cases = [(tmp_path / "absent" / "x.npz", "no such folder"), (tmp_path, "is a folder")]
+    if Path("/proc").is_dir():
+        cases.append((Path("/proc/x.npz"), "cannot write"))  # unwritable even for root
+    for out, problem in cases:
         with pytest.raises(DatabaseError, match=problem) as err:
             _cli(["db", "build", "--source", "default:ladder", "-o", str(out), "-q"])
         assert str(out) in str(err.value)

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 import zipfile
 import zlib
 from collections.abc import Sequence
@@ -628,8 +629,14 @@ def check_writable(path: str | Path) -> Path:
         raise DatabaseError(f"{path}: is a folder, not a database file path")
     if not folder.is_dir():
         raise DatabaseError(f"{path}: cannot write database: no such folder {folder}")
-    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+    if path.exists() and not os.access(path, os.W_OK):
         raise DatabaseError(f"{path}: cannot write database: permission denied")
+    try:  # a real probe: permission bits say nothing for root, /proc or a read-only mount
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise DatabaseError(f"{path}: cannot write database: {exc.strerror or exc}") from exc
     return path
 
 
