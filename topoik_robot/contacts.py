@@ -205,8 +205,10 @@ def resolve_contacts(constraints: ContactConstraints, qpos: np.ndarray, *,
     limited = model.jnt_limited.astype(bool)
     lo[model.jnt_dofadr[limited]] = model.jnt_range[limited, 0]
     hi[model.jnt_dofadr[limited]] = model.jnt_range[limited, 1]
+    # several solves after the posture comes clear, so that a linear step that overshot
+    # is pulled back: touching ends touching
     refine = FullSpaceRefinement(kin, constraints, lo, hi, iterations=iterations,
-                                 point_weights=weights)
+                                 min_iterations=3, point_weights=weights)
     q0 = np.asarray(qpos, dtype=float)
     result = refine.solve(q0, q0, np.zeros(0, dtype=int), np.zeros((0, 3)))
     q = result.qpos

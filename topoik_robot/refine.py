@@ -77,7 +77,9 @@ class FullSpaceRefinement:
     - ``lo``, ``hi`` (nv,): bounds of each dof in the velocity space relative to zero
       (``-inf``/``inf`` for the root), radians.
     - ``iterations``: QP solves per call, up to ``max_iterations`` while a target is unmet
-      and the steps are still limited by the margin (catching up after a fast move).
+      and the steps are still limited by the margin (catching up after a fast move); it
+      stops after ``min_iterations`` once the targets are met and nothing is inside
+      anything (a projection that must settle *at* a contact asks for more).
     - ``rho``: metres of displacement that one radian of a hinge costs in the prior.
     - ``target_weight``: weight of the positional constraints relative to the prior.
     - ``trust``: largest change of one dof per iteration (rad or m).
@@ -92,7 +94,8 @@ class FullSpaceRefinement:
 
     def __init__(self, kinematics: Kinematics, contacts: ContactConstraints | None,
                  lo: np.ndarray, hi: np.ndarray, *, iterations: int = 3, rho: float = 0.02,
-                 max_iterations: int = 10, target_weight: float = 1e3, trust: float = 0.25,
+                 max_iterations: int = 10, min_iterations: int = 1,
+                 target_weight: float = 1e3, trust: float = 0.25,
                  tolerance: float = 5e-4, slack_tol: float = 1e-3, revert_tol: float = 5e-3,
                  small_step: float = 3e-3,
                  active_tol: float = 1e-4, point_weights: np.ndarray | None = None) -> None:
@@ -101,6 +104,7 @@ class FullSpaceRefinement:
         self.nv = kinematics.nv
         self.iterations = int(iterations)
         self.max_iterations = max(int(max_iterations), self.iterations)
+        self.min_iterations = min(int(min_iterations), self.iterations)
         self.rho = float(rho)
         self.target_weight = float(target_weight)
         self.trust = float(trust)
@@ -162,7 +166,8 @@ class FullSpaceRefinement:
             slack = rows.min_slack if rows is not None else np.inf
             if clean or best is None or slack > best[0]:
                 best = (min(slack, 0.0), q, rows, err)  # the latest clean, else least deep
-            if (met and clean and (it > 0 or self._at_prior(q, prior))) or it == self.max_iterations or (
+            if (met and clean and (it >= self.min_iterations or self._at_prior(q, prior))) or (
+                    it == self.max_iterations) or (
                     it >= self.iterations and clean and (met or not capped)):
                 # done; or out of budget, unless still inside something or catching up
                 break
