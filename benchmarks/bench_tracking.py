@@ -11,7 +11,8 @@ clip's first frame and takes its own output as the next input. Measured per meth
   frames whose source posture is itself clean; feet deeper than 1 cm in the floor are
   counted apart;
 - end-effector error: distance of the five end effectors to their targets, mean and median
-  over all frames and effectors (mm);
+  over all frames and effectors (mm), and the mean over clean-source frames only (where the
+  targets need no penetration; elsewhere the contacts win);
 - mean joint error: mean distance of every joint position to the source's (cm);
 - frame time: median ms per frame (one core).
 
@@ -149,7 +150,7 @@ def measure(out: np.ndarray, clip: np.ndarray, times: np.ndarray, clean: np.ndar
             "penetrating_clean": int((pen & clean).sum()),
             "penetrating_all": int(pen.sum()), "floor_frames": int(floor.sum()),
             "eff_sum_m": float(eff.sum()), "eff_n": int(eff.size),
-            "eff_all": eff.ravel().tolist(),
+            "eff_all": eff.ravel().tolist(), "eff_clean": eff[clean].ravel().tolist(),
             "joint_sum_m": float(joint.sum()),
             "time_s": times.tolist()}
 
@@ -157,12 +158,14 @@ def measure(out: np.ndarray, clip: np.ndarray, times: np.ndarray, clean: np.ndar
 def summarize(rows: list[dict]) -> dict:
     clean = sum(r["clean_source_frames"] for r in rows)
     eff = np.concatenate([r["eff_all"] for r in rows])
+    eff_clean = np.concatenate([r["eff_clean"] for r in rows])
     times = np.concatenate([r["time_s"] for r in rows])
     frames = sum(r["frames"] for r in rows)
     return {"penetrating_clean_pct": 100.0 * sum(r["penetrating_clean"] for r in rows) / max(clean, 1),
             "floor_pct": 100.0 * sum(r["floor_frames"] for r in rows) / frames,
             "eff_mean_mm": 1e3 * float(eff.mean()), "eff_median_mm": 1e3 * float(np.median(eff)),
             "eff_p99_mm": 1e3 * float(np.percentile(eff, 99)),
+            "eff_clean_mean_mm": 1e3 * float(eff_clean.mean()) if eff_clean.size else 0.0,
             "joint_mean_cm": 1e2 * sum(r["joint_sum_m"] for r in rows) / frames,
             "ms_median": 1e3 * float(np.median(times)), "ms_p90": 1e3 * float(np.percentile(times, 90))}
 
@@ -172,6 +175,8 @@ def main() -> int:
     parser.add_argument("--frames", type=int, default=300, help="frames per held-out clip (30 fps)")
     parser.add_argument("--methods", default=",".join(METHODS) + ",mink")
     parser.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "tracking.json"))
+    parser.add_argument("--clips", default=",".join(HELD_LIKE + HELD_UNLIKE),
+                        help="held-out clips to track (comma-separated CMU names)")
     parser.add_argument("--option", action="append", default=[],
                         help="solver option NAME=VALUE (e.g. continuity=1), for experiments")
     args = parser.parse_args()
@@ -197,7 +202,7 @@ def main() -> int:
         else:
             steppers[name] = SOLVERS[name](db, **SOLVER_OPTIONS).step
     per_clip: dict[str, dict[str, dict]] = {}
-    for clip_name in HELD_LIKE + HELD_UNLIKE:
+    for clip_name in args.clips.split(","):
         clip = load_clip(clip_name, ch, args.frames)
         clean = np.array([not any(p.kind != "floor" for p in audit.check(q, 0.01).penetrations)
                           for q in clip])
@@ -213,12 +218,13 @@ def main() -> int:
                      "held_unlike": HELD_UNLIKE, "frames_per_clip": args.frames,
                      "methods": {}, "per_clip": {}}
     print(f"\n{'method':16s} {'pen. frames':>11s} {'eff mean':>9s} {'eff med':>8s} "
-          f"{'joint':>7s} {'ms med':>7s} {'ms p90':>7s}")
+          f"{'eff clean':>9s} {'joint':>7s} {'ms med':>7s} {'ms p90':>7s}")
     for name in steppers:
         s = summarize([per_clip[c][name] for c in per_clip])
         results["methods"][name] = s
         print(f"{name:16s} {s['penetrating_clean_pct']:10.2f}% {s['eff_mean_mm']:7.2f}mm "
-              f"{s['eff_median_mm']:6.2f}mm {s['joint_mean_cm']:5.2f}cm {s['ms_median']:6.2f} "
+              f"{s['eff_median_mm']:6.2f}mm {s['eff_clean_mean_mm']:7.2f}mm "
+              f"{s['joint_mean_cm']:5.2f}cm {s['ms_median']:6.2f} "
               f"{s['ms_p90']:6.2f}")
     for c in per_clip:
         results["per_clip"][c] = {n: {k: v for k, v in summarize([per_clip[c][n]]).items()}

@@ -67,6 +67,7 @@ class RefineResult:
         """``geom1-geom2`` names of the active pairs (built when read: a diagnostic)."""
         return [f"{self.geom_names[a]}-{self.geom_names[b]}" for a, b in self.active_geoms]
     reverted: bool = False  # the last step ended inside something: the last clean iterate
+    prior_error: float = float("nan")  # the prior's largest target miss per axis, metres
 
 
 class FullSpaceRefinement:
@@ -89,6 +90,9 @@ class FullSpaceRefinement:
       clearance (m) falls back to the last clean iterate, or to ``start``.
     - ``small_step``: a step that moves no point more than this (m) is accepted on its
       linear prediction when it meets the targets and keeps the clearances.
+    - ``prior_scale`` (m): with ``start_at_prior_within``, the prior's pull is weighted by
+      ``1 / (1 + (miss / prior_scale)^2)``, ``miss`` its largest target miss, and the rest
+      of the pull is toward ``start``; 0 turns this off.
     - ``point_weights`` (P,): weight of each point in the prior term (default 1).
     """
 
@@ -97,7 +101,7 @@ class FullSpaceRefinement:
                  max_iterations: int = 10, min_iterations: int = 1,
                  target_weight: float = 1e3, trust: float = 0.25,
                  tolerance: float = 5e-4, slack_tol: float = 1e-3, revert_tol: float = 5e-3,
-                 small_step: float = 3e-3,
+                 small_step: float = 3e-3, prior_scale: float = 0.05,
                  active_tol: float = 1e-4, point_weights: np.ndarray | None = None) -> None:
         self.kin = kinematics
         self.contacts = contacts
@@ -113,6 +117,7 @@ class FullSpaceRefinement:
         self.slack_tol = float(slack_tol)
         self.revert_tol = float(revert_tol)
         self.small_step = float(small_step)
+        self.prior_scale = float(prior_scale)
         self.max_point_step = 0.5 * contacts.margin if contacts is not None else np.inf
         self._lo = np.asarray(lo, dtype=float)
         self._hi = np.asarray(hi, dtype=float)
@@ -141,18 +146,26 @@ class FullSpaceRefinement:
         prior_hinges = prior[self._hinge_qpos]
         q = np.array(start, dtype=float)
         q_start_unused = None  # the caller's start, when the refinement starts at the prior
+        prior_error = float("nan")
         prior_q = None
         rows = None
         if start_at_prior_within is not None and self.contacts is not None:
             rows = self.contacts.compute(prior)
             err_prior = np.abs(prior_points[target_idx] - target_pos).max(initial=0.0)
+            prior_error = err_prior
             err_start = np.abs(kin.forward(start)[target_idx] - target_pos).max(initial=0.0)
             if rows.min_slack >= -start_at_prior_within and err_prior <= err_start:
                 q = prior_q = np.array(prior, dtype=float)
                 q_start_unused = np.array(start, dtype=float)
             else:
                 rows = None
-        result = RefineResult(qpos=q)
+        if self.prior_scale > 0 and np.isfinite(prior_error):
+            # the data prior is trusted as far as it explains the targets: one that misses
+            # them by a lot pulls less, and the refinement stays nearer the last output
+            trust = 1.0 / (1.0 + (prior_error / self.prior_scale) ** 2)
+            prior_points = trust * prior_points + (1.0 - trust) * kin.forward(start)
+            prior_hinges = trust * prior_hinges + (1.0 - trust) * start[self._hinge_qpos]
+        result = RefineResult(qpos=q, prior_error=prior_error)
         w2 = self.target_weight ** 2
         capped = False
         best = None  # (min slack capped at 0, qpos, rows, target error) of an iterate

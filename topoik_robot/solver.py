@@ -246,6 +246,17 @@ class TopologyIK:
     the database's scene at signed distance >= ``clearance`` (metres; against the floor,
     ``floor_clearance``). ``contacts=False`` is the paper's method exactly.
     ``refine_iterations``: QP solves of the refinement per frame.
+    ``translation_continuity``: the share of the continuity term that the whole body's
+    horizontal translation pays (normalized databases; default 1 without contacts, the
+    paper's term, and 0.05 with them). At 1 a tracked walk lags: moving every point forward
+    costs more than leaning, so the pelvis trailed the feet by 18 cm on a CMU walk.
+    ``margin`` (m): pairs closer than this enter the contact constraints;
+    ``start_depth`` (m): the refinement starts at the latent posture when no pair of it is
+    deeper than this, else at the frame's input. When the caller passes back the last
+    output, the latent iterations continue from the last latent posture (the data prior
+    evolves as in the paper). ``prior_scale`` (m): the refinement trusts the latent posture
+    as far as it meets the targets, ``1 / (1 + (miss / prior_scale)^2)``, and otherwise
+    stays near the frame's input.
     """
 
     use_topology = True
@@ -256,6 +267,7 @@ class TopologyIK:
                  tolerance: float = 1e-4, use_tree: bool | None = None,
                  contacts: bool = True, clearance: float = 0.002, floor_clearance: float = 0.0,
                  margin: float = 0.1, start_depth: float | None = 0.01,
+                 translation_continuity: float | None = None, prior_scale: float = 0.05,
                  refine_iterations: int = 3) -> None:
         if len(db) == 0:
             raise DatabaseError("the motion database is empty")
@@ -295,6 +307,9 @@ class TopologyIK:
         self._topo_search = NearestSearch(topo, use_tree=use_tree)
         self.contacts = bool(contacts)
         self.start_depth = start_depth
+        if translation_continuity is None:
+            translation_continuity = 0.05 if contacts else 1.0
+        self._translation_continuity = float(translation_continuity)
         self._refinement: FullSpaceRefinement | None = None
         if self.contacts:
             ch = self.character
@@ -303,7 +318,7 @@ class TopologyIK:
             self._refinement = FullSpaceRefinement(
                 self._kin, ContactConstraints(db.scene, margin=margin, clearance=clearance,
                                               floor_clearance=floor_clearance),
-                lo, hi, iterations=refine_iterations)
+                lo, hi, iterations=refine_iterations, prior_scale=prior_scale)
         self.last_result: StepResult | None = None
         self._state: tuple[np.ndarray, np.ndarray] | None = None  # (last output, its latent)
 
@@ -359,7 +374,17 @@ class TopologyIK:
             # (G - G_c to first order in the point motion).
             pos_rows = np.concatenate((jac_l.reshape(-1, unknowns),
                                        (points - points_in).reshape(-1, 1)), axis=1)
-            gram = continuity_term(pos_rows, self.w_m)
+            if n_global and self._translation_continuity < 1.0:
+                # the continuity term charges the whole body's horizontal translation only
+                # at this fraction: tracking a walk must move everything, every frame
+                cont = pos_rows.copy()
+                k = 1.0 - self._translation_continuity
+                cont[:, n:n + 2] *= self._translation_continuity
+                cont[0::3, -1] -= k * glob[0]
+                cont[1::3, -1] -= k * glob[1]
+                gram = continuity_term(cont, self.w_m)
+            else:
+                gram = continuity_term(pos_rows, self.w_m)
             if self.use_topology and self.w_t > 0:
                 gram += topology_term(dgli_dp @ pos_rows, self.w_t)
             q_s, g_s = style_term(latent, space.scale, self.w_s)
