@@ -2,12 +2,13 @@
 
     python benchmarks/bench_solver.py [--quick] [--out benchmarks/results/solver.json]
 
-1. Frame time: median and p90 per ``step`` of TopologyIK and KinematicIK (CH05) on the same
-   drag, in one run, for database sizes 170, 331 and 1400 (paper Table 2), K=50, n=30,
-   3 iterations, 3 targets (both feet pinned, the right hand dragged), one core.
+1. Frame time: median and p90 per ``step`` of the four methods (topology and CH05, with and
+   without contact constraints) on the same drag, in one run, for database sizes 170, 331
+   and 1400 (paper Table 2), K=50, n=30, 3 iterations, 3 targets (both feet pinned, the
+   right hand dragged), one core.
 2. Scaling: jittered copies of the real database at 10k, 100k and 1M postures.
 3. Accuracy (paper section 8 protocol): database from some CMU clips, held-out clips'
-   end effectors (head, hands, feet) as targets; mean joint-position error for both solvers.
+   end effectors (head, hands, feet) as targets; mean joint-position error for each method.
 
 Real CMU mocap is read from ../shared/data/cmu (relative to the repository); the script
 stops with a message when it is absent.
@@ -27,12 +28,12 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-CMU = REPO.parent / "shared" / "data" / "cmu" / "asfamc"
-
-from topoik_robot import Character, KinematicIK, MotionDatabase, TopologyIK  # noqa: E402
+from topoik_robot import Character, MotionDatabase, TopologyIK  # noqa: E402
 from topoik_robot._atomic import write_json  # noqa: E402
+from topoik_robot.solver import SOLVERS  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+CMU = REPO.parent / "shared" / "data" / "cmu" / "asfamc"
 
 TRAIN = {"13": ["13_29", "13_30", "13_31", "13_17"], "19": ["19_15"], "143": ["143_35"],
          "135": ["135_06"], "02": ["02_07", "02_01"], "93": ["93_04", "93_05"],
@@ -85,7 +86,7 @@ def frame_time(db_full: MotionDatabase, sizes, frames: int, repeats: int = 3) ->
         idx = np.sort(rng.choice(len(db_full), size=min(size, len(db_full)), replace=False))
         db = db_full.subset(idx)
         start, targets = drag(db, frames)
-        solvers = {"topology": TopologyIK(db), "kinematic": KinematicIK(db)}
+        solvers = {name: make(db) for name, make in SOLVERS.items()}
         times: dict[str, list[np.ndarray]] = {name: [] for name in solvers}
         errs: dict[str, float] = {}
         for _ in range(repeats):
@@ -98,11 +99,10 @@ def frame_time(db_full: MotionDatabase, sizes, frames: int, repeats: int = 3) ->
             row[name] = {"median_ms": 1e3 * float(np.median(t)),
                          "p90_ms": 1e3 * float(np.percentile(t, 90)),
                          "median_residual_m": errs[name]}
-        row["ratio"] = row["topology"]["median_ms"] / row["kinematic"]["median_ms"]
         rows.append(row)
-        print(f"  DB {len(db):6d}: topology {row['topology']['median_ms']:.3f} ms "
-              f"(p90 {row['topology']['p90_ms']:.3f}), CH05 {row['kinematic']['median_ms']:.3f} ms "
-              f"(p90 {row['kinematic']['p90_ms']:.3f}), ratio {row['ratio']:.3f}", flush=True)
+        print(f"  DB {len(db):6d}: " + ", ".join(
+            f"{name} {row[name]['median_ms']:.3f} ms (p90 {row[name]['p90_ms']:.3f})"
+            for name in solvers), flush=True)
     return rows
 
 
@@ -138,8 +138,8 @@ def accuracy(train: MotionDatabase, test_poses: np.ndarray, frames: int) -> dict
     rng = np.random.default_rng(2)
     pick = rng.choice(len(test_poses), size=min(60, len(test_poses)), replace=False)
     out = {}
-    for name, cls in (("topology", TopologyIK), ("kinematic", KinematicIK)):
-        ik = cls(train)
+    for name, make in SOLVERS.items():
+        ik = make(train)
         errors = []
         for i in pick:
             truth = ch.normalize(test_poses[i])
