@@ -9,12 +9,13 @@ import pytest
 from topoik_robot.audit import ContactAudit
 from topoik_robot.character import Character
 from topoik_robot.curves import BodyCurves, object_curves
-from topoik_robot.database import LIBRARY_THRESHOLD, MotionDatabase
+from topoik_robot.database import MotionDatabase
 from topoik_robot.errors import UnknownNameError
 from topoik_robot.motions import library
 from topoik_robot.motions.keyframes import interpolate
 from topoik_robot.motions.mirror import Mirror
 from topoik_robot.motions.support import Support
+from topoik_robot.scenes import LIBRARY_THRESHOLD, SCENES
 
 
 @pytest.fixture(scope="module")
@@ -25,13 +26,13 @@ def char():
 @pytest.fixture(scope="module")
 def libs(char):
     out = {}
-    for kind in library.KINDS:
+    for kind in SCENES:
         stats: dict = {}
         out[kind] = library.generate(kind, char, stats=stats) + (stats,)
     return out
 
 
-@pytest.mark.parametrize("kind", library.KINDS)
+@pytest.mark.parametrize("kind", SCENES)
 def test_counts_shapes_and_records(libs, char, kind):
     q, sources, rec_src, rec_frm, stats = libs[kind]
     assert q.dtype == np.float64 and q.ndim == 2 and q.shape[1] == char.nq
@@ -46,7 +47,7 @@ def test_counts_shapes_and_records(libs, char, kind):
     assert np.allclose(np.linalg.norm(q[:, 3:7], axis=1), 1.0)
 
 
-@pytest.mark.parametrize("kind", library.KINDS)
+@pytest.mark.parametrize("kind", SCENES)
 def test_every_posture_passes_the_audit_and_ranges(libs, char, kind):
     q = libs[kind][0]
     audit = ContactAudit(kind)
@@ -101,7 +102,7 @@ def _support_failures(kind: str, q, sources, rec_src) -> list[str]:
     return bad
 
 
-@pytest.mark.parametrize("kind", library.KINDS)
+@pytest.mark.parametrize("kind", SCENES)
 def test_every_posture_is_physically_supported(libs, kind):
     """Seated primitives: pelvis on the seat (<= 2 cm) and over it; standing: feet on the
     floor; climbing: hands and feet on rungs (three of four limbs at any time)."""
@@ -113,7 +114,7 @@ def test_every_posture_is_physically_supported(libs, kind):
     assert rules <= {"feet", "one_foot", "seated", "climbing"}
 
 
-@pytest.mark.parametrize("kind", library.KINDS)
+@pytest.mark.parametrize("kind", SCENES)
 def test_shipped_defaults_are_supported_and_clean(kind):
     db = MotionDatabase.default(kind)
     assert not _support_failures(kind, db.poses, db.sources, db.record_source)
@@ -139,7 +140,7 @@ def test_support_rules_see_the_floor_seat_and_rungs(char):
     assert not chair.gaps(hover).seated and not chair.gaps(off).seated
 
 
-@pytest.mark.parametrize("kind", library.KINDS)
+@pytest.mark.parametrize("kind", SCENES)
 def test_regenerated_default_is_equivalent_to_the_shipped_one(libs, char, kind):
     """What `topoik db build --source default:KIND` gives on this machine: about the shipped
     database's records (MuJoCo/numpy rounding may keep or drop borderline frames)."""

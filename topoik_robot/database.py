@@ -49,6 +49,7 @@ from ._progress import progress as progress_bar
 from .character import Character
 from .curves import BODY_CURVES, BodyCurves, InteractionCurves, object_curves
 from .errors import DatabaseError, ModelError, MotionFileError, PoseError
+from .scenes import LIBRARY_THRESHOLD, SCENES
 
 #: Version of the ``.npz`` layout written by :meth:`MotionDatabase.save` (2: adds
 #: ``normalized``, provenance and import statistics).
@@ -62,9 +63,7 @@ DEFAULT_SUBSAMPLE = 4
 #: Thresholds (m^2) for the embedded libraries, chosen so the filtered databases have about
 #: the sizes of the paper's Table 2 experiments (basic 1400, chair 331, ladder 170). The
 #: generated libraries sample their primitives densely, so they reduce more than mocap.
-LIBRARY_THRESHOLD = {"basic": 0.017, "chair": 0.048, "ladder": 0.12}
 _MAGIC = "topoik-motion-database"
-SCENE_KINDS = ("basic", "chair", "ladder")
 
 
 class _Default:
@@ -108,7 +107,7 @@ def filter_indices(points: np.ndarray, threshold: float) -> np.ndarray:
 
 def _scene_object(scene: str | Path) -> tuple[str, Path | None]:
     """Scene label and MJCF path (None for "basic")."""
-    if isinstance(scene, str) and scene in SCENE_KINDS:
+    if isinstance(scene, str) and scene in SCENES:
         if scene == "basic":
             return scene, None
         from ._resources import data_path
@@ -116,7 +115,7 @@ def _scene_object(scene: str | Path) -> tuple[str, Path | None]:
         return scene, data_path("models", f"scene_{scene}.xml")
     path = Path(scene)
     if not path.is_file():
-        raise DatabaseError(f"unknown scene {scene!r}; known: {', '.join(SCENE_KINDS)} "
+        raise DatabaseError(f"unknown scene {scene!r}; known: {', '.join(SCENES)} "
                             "or an MJCF file with object curve sites")
     return str(scene), path
 
@@ -402,8 +401,8 @@ class MotionDatabase:
         has the shipped database's records up to the floating-point rounding of the
         MuJoCo/numpy build (the authoring IK is iterative, and the 1 cm audit keeps or
         drops borderline frames). ``progress`` prints one line per stage to stderr."""
-        if kind not in SCENE_KINDS:
-            raise DatabaseError(f"unknown database kind {kind!r}; known: {', '.join(SCENE_KINDS)}")
+        if kind not in SCENES:
+            raise DatabaseError(f"unknown database kind {kind!r}; known: {', '.join(SCENES)}")
         from .motions import library
 
         char = character or Character()
@@ -645,8 +644,8 @@ _MEMO: dict[tuple[str, str], MotionDatabase] = {}
 
 def default_database_path(kind: str) -> Path:
     """The shipped file of the default database of ``kind`` (package data, ``databases/``)."""
-    if kind not in SCENE_KINDS:
-        raise DatabaseError(f"unknown database kind {kind!r}; known: {', '.join(SCENE_KINDS)}")
+    if kind not in SCENES:
+        raise DatabaseError(f"unknown database kind {kind!r}; known: {', '.join(SCENES)}")
     from ._resources import data_path
 
     try:

@@ -86,7 +86,8 @@ def _info(args: argparse.Namespace) -> int:
         print(f"object GLI {db.object_gli.shape[1]} values in "
               f"[{db.object_gli.min():+.3f}, {db.object_gli.max():+.3f}]")
     if not args.no_audit:
-        from .audit import SCENES, ContactAudit
+        from .audit import ContactAudit
+        from .scenes import SCENES
 
         if db.scene in SCENES:
             audit = ContactAudit(db.scene)

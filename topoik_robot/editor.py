@@ -35,9 +35,10 @@ import mujoco
 import numpy as np
 
 from ._atomic import save_npz
-from .audit import SCENES, AuditReport, ContactAudit
+from .audit import AuditReport, ContactAudit
 from .character import END_EFFECTORS
 from .errors import EditorError
+from .scenes import SCENES
 from .solver import SOLVERS, TopologyIK
 
 if TYPE_CHECKING:

@@ -12,7 +12,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-SCENES = ("basic", "chair", "ladder")
+from .scenes import SCENES
 
 _EPILOG = """\
 keys (in the viewer window):

@@ -13,6 +13,10 @@ from .errors import ModelError, UnknownNameError
 
 SCENES = ("basic", "chair", "ladder")
 
+#: Near-duplicate threshold (m^2, sum of squared joint displacements) of each scene's
+#: default database, chosen so the library's size matches the paper's Table 1 scale.
+LIBRARY_THRESHOLD = {"basic": 0.017, "chair": 0.048, "ladder": 0.12}
+
 
 def scene_path(scene: str | Path) -> Path:
     """MJCF path of a named scene (basic, chair, ladder) or of a given ``.xml`` file."""

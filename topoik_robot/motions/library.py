@@ -38,6 +38,7 @@ from .._resources import data_path
 from ..audit import ContactAudit
 from ..character import Character
 from ..errors import UnknownNameError
+from ..scenes import SCENES
 from .keyframes import interpolate
 from .mirror import Mirror
 from .pose_ik import ARM, LEG, SPINE, Clearance, PoseIK, chain
@@ -45,7 +46,6 @@ from .support import Gaps, Support
 
 #: bump when any primitive, variation or filter changes (recorded in the shipped databases)
 LIBRARY_VERSION = "1.1.0"
-KINDS = ("basic", "chair", "ladder")
 #: minimum number of raw postures per kind (paper Table 1: 4539, 1034, 360)
 MIN_COUNTS = {"basic": 4000, "chair": 1000, "ladder": 360}
 TOLERANCE = 0.01
@@ -690,7 +690,7 @@ def generate(
     given, receives ``generated``, ``dropped``, ``dropped_range``, ``dropped_support``,
     ``dropped_audit``, ``seconds``. ``progress`` prints each stage to stderr."""
     if kind not in _BUILDERS:
-        raise UnknownNameError(f"unknown library kind {kind!r}; known: {', '.join(KINDS)}")
+        raise UnknownNameError(f"unknown library kind {kind!r}; known: {', '.join(SCENES)}")
     t0 = time.perf_counter()
     char = character or Character()
     q, sources, src, frm = _raw(kind, char, progress)

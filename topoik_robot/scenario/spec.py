@@ -51,11 +51,11 @@ from typing import Any
 import numpy as np
 
 from .._resources import data_path
-from ..audit import SCENES
 from ..character import Character
 from ..errors import ScenarioError
+from ..scenes import SCENES
 
-DATABASES = ("basic", "chair", "ladder")
+DATABASES = SCENES  # each scene has its default database
 DEFAULT_TOLERANCE = 0.01
 
 _TOP_KEYS = {"name", "description", "scene", "database", "frames", "fps", "tolerance", "hold",
