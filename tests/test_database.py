@@ -12,13 +12,12 @@ from topoik_robot import db_cli
 from topoik_robot.database import (
     DEFAULT_THRESHOLD,
     FORMAT_VERSION,
-    LIBRARY_THRESHOLD,
-    SCENE_KINDS,
     MotionDatabase,
     default_database_path,
     filter_indices,
 )
 from topoik_robot.errors import DatabaseError, MotionFileError
+from topoik_robot.scenes import LIBRARY_THRESHOLD, SCENES
 
 CMU = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cmu"
 
@@ -195,7 +194,7 @@ def test_object_gli_from_mjcf(character, tmp_path: Path) -> None:
     np.testing.assert_allclose(back.interaction.gli_vector(back.points), db.object_gli)
 
 
-@pytest.mark.parametrize("kind", SCENE_KINDS)
+@pytest.mark.parametrize("kind", SCENES)
 def test_default_is_the_shipped_file_never_regenerated(character, kind, monkeypatch) -> None:
     from topoik_robot.motions import library
 
@@ -213,7 +212,7 @@ def test_default_is_the_shipped_file_never_regenerated(character, kind, monkeypa
     assert (db.object_gli is None) == (kind == "basic")
 
 
-@pytest.mark.parametrize("kind", SCENE_KINDS)
+@pytest.mark.parametrize("kind", SCENES)
 def test_shipped_default_is_not_stale(kind) -> None:
     """The shipped file was generated from today's library, keyframes, humanoid and scene
     models; regenerate with `topoik db build --source default:KIND -o
