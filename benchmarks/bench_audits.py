@@ -1,8 +1,9 @@
 """Full contact audits of the four paper experiments (section 7, Table 2, Figs. 6-8).
 
-Runs every packaged scenario (sim/scenarios/*.toml) at its full length with both methods
-and writes benchmarks/results/audits.json and benchmarks/results/audits.md (the paper's
-Table 2 plus penetration columns). Usage:
+Runs every packaged scenario (sim/scenarios/*.toml) at its full length with the four
+methods (topology and CH05, with and without contacts) and writes
+benchmarks/results/audits.json and benchmarks/results/audits.md (the paper's Table 2 plus
+penetration columns). Usage:
 
     MUJOCO_GL=egl python benchmarks/bench_audits.py [--out DIR] [--frames N] [--pictures]
 """

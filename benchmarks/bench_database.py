@@ -16,11 +16,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from topoik_robot._resources import cmu_dir  # noqa: E402
 from topoik_robot.character import Character  # noqa: E402
 from topoik_robot.curves import BodyCurves  # noqa: E402
 from topoik_robot.database import MotionDatabase, filter_indices  # noqa: E402
 
-CMU = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cmu"
+CMU = cmu_dir()
 
 
 def poses(ch: Character, n: int) -> tuple[np.ndarray, str]:

@@ -30,10 +30,11 @@ import numpy as np  # noqa: E402
 
 from topoik_robot import Character, MotionDatabase, TopologyIK  # noqa: E402
 from topoik_robot._atomic import write_json  # noqa: E402
+from topoik_robot._resources import cmu_dir  # noqa: E402
 from topoik_robot.solver import SOLVERS  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-CMU = REPO.parent / "shared" / "data" / "cmu" / "asfamc"
+CMU = cmu_dir() / "asfamc"
 
 TRAIN = {"13": ["13_29", "13_30", "13_31", "13_17"], "19": ["19_15"], "143": ["143_35"],
          "135": ["135_06"], "02": ["02_07", "02_01"], "93": ["93_04", "93_05"],

@@ -41,11 +41,12 @@ import numpy as np  # noqa: E402
 
 from topoik_robot import Character, ContactAudit, MotionDatabase  # noqa: E402
 from topoik_robot._atomic import write_json  # noqa: E402
+from topoik_robot._resources import cmu_dir  # noqa: E402
 from topoik_robot.motions.retarget import retarget_file  # noqa: E402
 from topoik_robot.solver import SOLVERS  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-CMU = REPO.parent / "shared" / "data" / "cmu" / "asfamc"
+CMU = cmu_dir() / "asfamc"
 EFFECTORS = ("head", "lhand", "rhand", "lfoot", "rfoot")
 TRAIN = ["13_29", "13_31", "13_17", "19_15", "143_35", "135_06", "02_07", "02_01", "93_04",
          "05_01", "06_02", "10_01", "118_01", "124_01", "64_05", "09_06"]

@@ -9,8 +9,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest  # noqa: E402
 
+from topoik_robot._resources import cmu_dir as _cmu_dir  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[1]
-CMU = REPO.parent / "shared" / "data" / "cmu"
+CMU = _cmu_dir()
 
 
 @pytest.fixture(scope="session")

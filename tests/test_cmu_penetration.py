@@ -7,17 +7,16 @@ do not count). The measured rates and the worst pairs are printed (run with ``-s
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import pytest
 
+from topoik_robot._resources import cmu_dir
 from topoik_robot.audit import ContactAudit
 from topoik_robot.motions import retarget_file
 from topoik_robot.motions.resolve import MAX_DISPLACEMENT, ImportResolver
 
-CMU = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cmu"
+CMU = cmu_dir()
 
 
 @pytest.fixture(scope="module")

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from topoik_robot import db_cli
+from topoik_robot._resources import cmu_dir
 from topoik_robot.database import (
     DEFAULT_THRESHOLD,
     FORMAT_VERSION,
@@ -19,7 +20,7 @@ from topoik_robot.database import (
 from topoik_robot.errors import DatabaseError, MotionFileError
 from topoik_robot.scenes import LIBRARY_THRESHOLD, SCENES
 
-CMU = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cmu"
+CMU = cmu_dir()
 
 
 def _poses(character, n: int = 40, seed: int = 0) -> np.ndarray:

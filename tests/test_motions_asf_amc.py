@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from topoik_robot._resources import cmu_dir
 from topoik_robot.errors import MotionFileError
 from topoik_robot.motions import read_amc, read_asf, retarget_amc
 
-CMU = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cmu"
+CMU = cmu_dir()
 
 ASF = """# tiny skeleton
 :version 1.10

@@ -7,11 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from topoik_robot._resources import cmu_dir
 from topoik_robot.errors import MotionFileError
 from topoik_robot.motions import read_bvh, retarget_bvh
 from topoik_robot.motions.retarget import BVH_TO_ASF, U
 
-CMU = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cmu"
+CMU = cmu_dir()
 
 BVH = """HIERARCHY
 ROOT Hips

@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from topoik_robot._resources import cmu_dir
 from topoik_robot.motions import asf_forward_kinematics, read_amc, read_asf, retarget_amc
 from topoik_robot.motions.asf import euler_matrix
 from topoik_robot.motions.retarget import U, _bone_rotation, _layout, fit_hinges, wrap_degrees
 
-CMU = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "cmu"
+CMU = cmu_dir()
 
 #: humanoid bone -> the body at its end (for bone-direction checks)
 BONE_END = {

@@ -24,3 +24,15 @@ def data_path(*parts: str) -> Path:
     if candidate.exists():
         return candidate
     raise ModelError(f"packaged data file not found: {'/'.join(parts)}")
+
+
+def cmu_dir() -> Path:
+    """The real CMU motion capture the tests, benchmarks and examples read (not shipped).
+
+    ``TOPOIK_CMU_DIR`` when set; else ``shared/data/cmu`` beside the repository checkout
+    (with ``asfamc/`` and ``bvh/`` below it). The folder may be absent: callers skip.
+    """
+    import os
+
+    env = os.environ.get("TOPOIK_CMU_DIR")
+    return Path(env) if env else _REPO_ROOT.parent / "shared" / "data" / "cmu"
