@@ -233,7 +233,7 @@ class FullSpaceRefinement:
         result.qpos = q
         result.residuals = np.sqrt(np.einsum("ij,ij->i", err, err))
         if rows is not None and len(rows):
-            active = rows.slack <= self.active_tol
+            active = rows.slack <= self.slack_tol
             result.active_geoms = rows.geoms[active]
             result.geom_names = self.contacts.geom_names
             result.min_distance = rows.min_distance
