@@ -85,18 +85,23 @@ class ContactConstraints:
 
     ``margin``: pairs closer than this are reported (m); it bounds how far a pair may
     approach in one linearized step unseen, so it should exceed a frame's motion.
-    ``clearance``: d_min of self and object pairs (m); ``floor_clearance``: d_min against
-    planes (m; a foot resting on the floor is contact, not penetration).
+    ``clearance``: d_min of self pairs (m); ``object_clearance``: d_min against objects
+    (m; default ``clearance``); ``floor_clearance``: d_min against planes (m; a foot
+    resting on the floor is contact, not penetration).
     The model's qpos must be the character's: objects are static (welded to the world).
     """
 
     def __init__(self, model: mujoco.MjModel | str | Path, *, margin: float = 0.05,
-                 clearance: float = 0.002, floor_clearance: float = 0.0) -> None:
+                 clearance: float = 0.002, object_clearance: float | None = None,
+                 floor_clearance: float = 0.0) -> None:
+        if object_clearance is None:
+            object_clearance = clearance
         for name, value in (("margin", margin), ("clearance", clearance),
+                            ("object_clearance", object_clearance),
                             ("floor_clearance", floor_clearance)):
             if not np.isfinite(value):
                 raise ModelError(f"{name} must be finite, got {value!r}")
-        if margin <= max(clearance, floor_clearance, 0.0):
+        if margin <= max(clearance, object_clearance, floor_clearance, 0.0):
             raise ModelError(f"margin ({margin} m) must exceed the clearances")
         if isinstance(model, mujoco.MjModel):
             m = copy.copy(model)  # the margins and options below must not leak to the caller
@@ -122,13 +127,14 @@ class ContactConstraints:
         self.margin = float(margin)
         self.clearance = float(clearance)
         self.floor_clearance = float(floor_clearance)
+        self.object_clearance = float(object_clearance)
         self.nq, self.nv = int(m.nq), int(m.nv)
         moving = (m.body_weldid != 0)[m.geom_bodyid]
         plane = m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
         #: kind of every geom pair, (ngeom, ngeom): SELF, OBJECT or FLOOR
         self.kind_table = np.where(moving[:, None] & moving[None, :], SELF,
                                    np.where(plane[:, None] | plane[None, :], FLOOR, OBJECT))
-        self._d_min = np.array([self.clearance, self.clearance, self.floor_clearance])
+        self._d_min = np.array([self.clearance, self.object_clearance, self.floor_clearance])
         self.geom_names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
                            for g in range(m.ngeom)]
 

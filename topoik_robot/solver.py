@@ -242,9 +242,11 @@ class TopologyIK:
 
     ``contacts`` (default True): after the latent iterations, a full-space refinement
     (:mod:`topoik_robot.refine`) moves from the frame's input toward the latent posture,
-    meets the positional constraints and keeps every near geom pair of the character and
-    the database's scene at signed distance >= ``clearance`` (metres; against the floor,
-    ``floor_clearance``). ``contacts=False`` is the paper's method exactly.
+    meets the positional constraints and keeps every near geom pair of the character at
+    signed distance >= ``clearance`` (metres), against the scene's objects at
+    ``object_clearance`` (-5 mm: a box hand cannot wrap round a rung as fingers do, so a
+    grip may sink half the audit's 1 cm tolerance into it) and against the floor at
+    ``floor_clearance``. ``contacts=False`` is the paper's method exactly.
     ``refine_iterations``: QP solves of the refinement per frame.
     ``translation_continuity``: the share of the continuity term that the whole body's
     horizontal translation pays (normalized databases; default 1 without contacts, the
@@ -265,7 +267,8 @@ class TopologyIK:
                  iterations: int = 3, *, w_t: float = 1.0, w_m: float = 0.2, w_s: float = 1.0,
                  n_topology: int | None = None, max_step: float = 0.6,
                  tolerance: float = 1e-4, use_tree: bool | None = None,
-                 contacts: bool = True, clearance: float = 0.002, floor_clearance: float = 0.0,
+                 contacts: bool = True, clearance: float = 0.002, object_clearance: float = -0.005,
+                 floor_clearance: float = 0.0,
                  margin: float = 0.1, start_depth: float | None = 0.01,
                  translation_continuity: float | None = None, prior_scale: float = 0.05,
                  refine_iterations: int = 3) -> None:
@@ -317,6 +320,7 @@ class TopologyIK:
             lo[ch.hinge_dof], hi[ch.hinge_dof] = ch.ranges[:, 0], ch.ranges[:, 1]
             self._refinement = FullSpaceRefinement(
                 self._kin, ContactConstraints(db.scene, margin=margin, clearance=clearance,
+                                              object_clearance=object_clearance,
                                               floor_clearance=floor_clearance),
                 lo, hi, iterations=refine_iterations, prior_scale=prior_scale)
         self.last_result: StepResult | None = None
