@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from topoik_robot._resources import cmu_dir  # noqa: E402
 from topoik_robot.character import Character  # noqa: E402
 from topoik_robot.curves import BodyCurves  # noqa: E402

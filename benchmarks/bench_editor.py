@@ -27,7 +27,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
 
 from topoik_robot.database import MotionDatabase  # noqa: E402
 from topoik_robot.editor import PostureEditor  # noqa: E402

@@ -1,23 +1,12 @@
-"""tools/search_scenarios.py: candidate keys follow a recorded path of the database."""
-
-import importlib.util
+"""scenario/search.py: candidate keys follow a recorded path of the database."""
 
 import numpy as np
-from conftest import REPO
 
 from topoik_robot import MotionDatabase
-
-
-def _tool():
-    spec = importlib.util.spec_from_file_location(
-        "search_scenarios", REPO / "tools" / "search_scenarios.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from topoik_robot.scenario import search as tool
 
 
 def test_candidate_keys_follow_the_recorded_path():
-    tool = _tool()
     db = MotionDatabase.default("chair")
     ch = db.character
     rec = int(np.flatnonzero(db.record_frame == db.record_frame.min())[0])

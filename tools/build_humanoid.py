@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from topoik_robot.motions.asf import read_asf  # noqa: E402
 
 STATURE = 1.75  # m

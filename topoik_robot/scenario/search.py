@@ -1,6 +1,6 @@
 """Search recorded drags for a packaged scenario (maintainers' tool; the scenarios ship).
 
-    python tools/search_scenarios.py NAME [--trials 80] [--seed 0] [--back] [--keys 6]
+    python -m topoik_robot.scenario.search NAME [--trials 80] [--seed 0] [--back] [--keys 6]
 
 The packaged scenarios (sim/scenarios/NAME.toml) follow recorded paths of the embedded
 databases: the dragged joint's positions through the next frames of the start posture's
@@ -20,27 +20,15 @@ to show the difference; benchmarks/bench_drags.py gives the unbiased average.
 
 from __future__ import annotations
 
-import os
+import argparse
+import copy
+import sys
 
-for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_v] = "1"
+import numpy as np
 
-import argparse  # noqa: E402
-import copy  # noqa: E402
-import sys  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from topoik_robot.scenario import (  # noqa: E402
-    Drag,
-    load_database,
-    load_scenario,
-    method_summary,
-    resolve_scenario_path,
-    run_scenario,
-)
+from .report import method_summary
+from .run import load_database, run_scenario
+from .spec import Drag, load_scenario, resolve_scenario_path
 
 
 def candidate_keys(db, record: int, joint: str, span: int, n_keys: int, back: bool
