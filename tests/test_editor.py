@@ -18,12 +18,12 @@ from topoik_robot.audit import ContactAudit
 from topoik_robot.character import END_EFFECTORS
 from topoik_robot.editor import (
     HANDLE_PREFIX,
-    EditorError,
     PostureEditor,
     ScriptPlayer,
     load_script,
     parse_script,
 )
+from topoik_robot.errors import EditorError
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -235,7 +235,7 @@ def test_script_player_moves_and_actions(editor, tmp_path):
 
 
 def test_cli_help():
-    from topoik_robot import editor_cli
+    from topoik_robot.editor import cli as editor_cli
 
     with pytest.raises(SystemExit) as exc:
         editor_cli.main(["edit", "--help"])
@@ -243,7 +243,7 @@ def test_cli_help():
 
 
 def test_cli_without_display(monkeypatch, capsys):
-    from topoik_robot import editor_cli
+    from topoik_robot.editor import cli as editor_cli
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -254,7 +254,7 @@ def test_cli_without_display(monkeypatch, capsys):
 
 
 def test_cli_bad_script(tmp_path, capsys):
-    from topoik_robot import editor_cli
+    from topoik_robot.editor import cli as editor_cli
 
     f = tmp_path / "s.toml"
     f.write_text('[[move]]\nhandle = "tail"\nto = [0, 0, 1]\n')
@@ -275,7 +275,7 @@ def test_viewer_runs_script_under_xvfb(db_file, tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.run(
         ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m",
-         "topoik_robot.editor_cli", "edit", "--db", str(db_file), "--script", str(script),
+         "topoik_robot.editor.cli", "edit", "--db", str(db_file), "--script", str(script),
          "--duration", "6", "--out", str(tmp_path), "--summary", str(summary)],
         capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -296,7 +296,7 @@ def test_a_database_of_another_scene_is_refused(db):
 
 
 def test_toggle_keeps_the_paper_variant(editor, monkeypatch):
-    from topoik_robot import editor as editor_module
+    from topoik_robot.editor import state as editor_module
     from topoik_robot.solver import SOLVERS
 
     methods = {**SOLVERS, "topology-paper": SOLVERS["topology"],

@@ -15,7 +15,7 @@ from .errors import TopoIKError, UsageError, error_line
 _COMMAND_MODULES = (
     "topoik_robot.audit_cli",   # audit, demo
     "topoik_robot.db_cli",      # db build, db info
-    "topoik_robot.editor_cli",  # edit
+    "topoik_robot.editor.cli",  # edit
     "topoik_robot.servo.cli",   # servo play, servo scan
 )
 

@@ -1,7 +1,7 @@
 """``topoik edit``: the interactive posture editor (issue 7).
 
 Wired into :mod:`topoik_robot.cli` through :func:`add_subcommands`; also runnable as
-``python -m topoik_robot.editor_cli edit ...``. Exit codes: 0 done, 1 bad input (a
+``python -m topoik_robot.editor.cli edit ...``. Exit codes: 0 done, 1 bad input (a
 :class:`~topoik_robot.errors.TopoIKError`), 3 no display / the viewer could not start.
 """
 
@@ -12,7 +12,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from .scenes import SCENES
+from ..scenes import SCENES
 
 _EPILOG = """\
 keys (in the viewer window):
@@ -40,12 +40,13 @@ script (--script FILE, TOML), entries run in order:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ._output import check_output_dir
-    from .database import MotionDatabase
-    from .editor import PostureEditor, check_database_fits, load_script
-    from .editor_viewer import EditorShell, write_summary
-    from .errors import EditorError, error_line
-    from .solver import SOLVERS
+    from .._output import check_output_dir
+    from ..database import MotionDatabase
+    from ..errors import EditorError, error_line
+    from ..solver import SOLVERS
+    from .script import load_script
+    from .state import PostureEditor, check_database_fits
+    from .viewer import EditorShell, write_summary
 
     # Everything a user can get wrong is checked before the window opens.
     script = load_script(args.script) if args.script else None
@@ -55,7 +56,7 @@ def _run(args: argparse.Namespace) -> int:
         raise EditorError(f"unknown method {args.method!r}; known: {', '.join(SOLVERS)}")
     out = check_output_dir(args.out)
     if args.summary:
-        from ._output import check_output_file
+        from .._output import check_output_file
 
         check_output_file(args.summary, "--summary")
     db = MotionDatabase.load(args.db) if args.db else None
@@ -128,8 +129,8 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m topoik_robot.editor_cli edit ...``: the same as ``topoik edit ...``."""
-    from .cli import main as topoik_main
+    """``python -m topoik_robot.editor.cli edit ...``: the same as ``topoik edit ...``."""
+    from ..cli import main as topoik_main
 
     return topoik_main(argv)
 

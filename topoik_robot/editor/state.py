@@ -1,9 +1,9 @@
-"""Interactive posture editor: the logic, without a window (issue 7; paper sections 1 and 7).
+"""Interactive posture editor: the logic, without a window (paper sections 1 and 7).
 
 An animator drags a few end-effector *handles*; every frame the solver takes one step
 toward the pinned handles' positions, the new posture is audited for penetrations and the
 colliding bodies turn red. :class:`PostureEditor` holds all of that state and is driven by
-plain method calls, so it is tested without a display; :mod:`topoik_robot.editor_viewer`
+plain method calls, so it is tested without a display; :mod:`topoik_robot.editor.viewer`
 is the thin MuJoCo-viewer shell around it.
 
 The editor's model is the audit scene's model plus one mocap body per handle, generated
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import time
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,12 +33,12 @@ from typing import TYPE_CHECKING, Any
 import mujoco
 import numpy as np
 
-from ._atomic import save_npz
-from .audit import AuditReport, ContactAudit
-from .character import END_EFFECTORS
-from .errors import EditorError
-from .scenes import SCENES
-from .solver import SOLVERS, TopologyIK
+from .._atomic import save_npz
+from ..audit import AuditReport, ContactAudit
+from ..character import END_EFFECTORS
+from ..errors import EditorError
+from ..scenes import SCENES
+from ..solver import SOLVERS, TopologyIK
 
 if TYPE_CHECKING:
     from .database import MotionDatabase
@@ -588,187 +587,3 @@ class PostureEditor:
         if self.messages:
             rows.append(("", self.messages[-1]))
         return "\n".join(r[0] for r in rows), "\n".join(r[1] for r in rows)
-
-
-# ----------------------------------------------------------------------------- scripts
-ACTIONS = ("pin", "release", "toggle", "undo", "reset", "method", "save", "record", "stop",
-           "export")
-
-
-@dataclass
-class ScriptEvent:
-    """One entry of a script: a move (handle, to, frames), a wait, or an action."""
-
-    kind: str  # "move" | "wait" | "action"
-    frames: int = 1
-    handle: str | None = None
-    to: np.ndarray | None = None
-    by: np.ndarray | None = None
-    action: str | None = None
-    method: str | None = None
-
-
-@dataclass
-class Script:
-    events: list[ScriptEvent]
-    record: bool = False
-    path: str = "<script>"
-
-    @property
-    def total_frames(self) -> int:
-        return sum(e.frames for e in self.events)
-
-
-def _vector(value: Any, where: str) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise EditorError(f"{where}: must be 3 numbers, got {value!r}") from None
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise EditorError(f"{where}: must be 3 finite numbers, got {value!r}")
-    return v
-
-
-def parse_script(data: Mapping[str, Any], path: str = "<script>") -> Script:
-    """Validate a script's TOML data. Top level: ``record`` (bool) and ``[[move]]`` entries,
-    run in order. Each entry is a move (``handle``, ``to = [x, y, z]`` world metres or
-    ``by = [dx, dy, dz]``, ``frames``), a wait (only ``frames``) or an action
-    (``action`` = pin | release | toggle (with ``handle``) | undo | reset | method (optional
-    ``method``) | save | record | stop | export)."""
-    unknown = set(data) - {"move", "record"}
-    if unknown:
-        raise EditorError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}; "
-                          "expected [[move]] entries and record")
-    record = data.get("record", False)
-    if not isinstance(record, bool):
-        raise EditorError(f"{path}: record must be true or false")
-    moves = data.get("move", [])
-    if not isinstance(moves, list):
-        raise EditorError(f"{path}: move must be an array of tables ([[move]])")
-    events = []
-    for i, e in enumerate(moves):
-        where = f"{path}: move[{i}]"
-        if not isinstance(e, Mapping):
-            raise EditorError(f"{where}: must be a table")
-        bad = set(e) - {"handle", "to", "by", "frames", "action", "method"}
-        if bad:
-            raise EditorError(f"{where}: unknown key(s) {', '.join(sorted(bad))}")
-        frames = e.get("frames", 30 if ("to" in e or "by" in e) else 1)
-        if not isinstance(frames, int) or isinstance(frames, bool) or frames < 1:
-            raise EditorError(f"{where}.frames: must be an integer >= 1, got {frames!r}")
-        handle = e.get("handle")
-        if handle is not None and handle not in END_EFFECTORS:
-            raise EditorError(f"{where}.handle: unknown handle {handle!r}; known: "
-                              f"{', '.join(END_EFFECTORS)}")
-        if "action" in e:
-            action = e["action"]
-            if action not in ACTIONS:
-                raise EditorError(f"{where}.action: unknown action {action!r}; known: "
-                                  f"{', '.join(ACTIONS)}")
-            if action in ("pin", "release", "toggle") and handle is None:
-                raise EditorError(f"{where}: action {action!r} needs a handle")
-            method = e.get("method")
-            if method is not None and method not in SOLVERS:
-                raise EditorError(f"{where}.method: unknown method {method!r}")
-            if "to" in e or "by" in e:
-                raise EditorError(f"{where}: an action entry cannot also move (to/by)")
-            events.append(ScriptEvent("action", frames, handle, action=action, method=method))
-        elif "to" in e or "by" in e:
-            if handle is None:
-                raise EditorError(f"{where}: a move needs a handle")
-            if "to" in e and "by" in e:
-                raise EditorError(f"{where}: give either to or by, not both")
-            to = _vector(e["to"], f"{where}.to") if "to" in e else None
-            by = _vector(e["by"], f"{where}.by") if "by" in e else None
-            events.append(ScriptEvent("move", frames, handle, to=to, by=by))
-        else:
-            if handle is not None:
-                raise EditorError(f"{where}: a handle without to/by/action")
-            events.append(ScriptEvent("wait", frames))
-    return Script(events, record, path)
-
-
-def load_script(path: str | Path) -> Script:
-    """Read and validate a TOML script file (see :func:`parse_script`)."""
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise EditorError(f"script file not found: {p}") from None
-    except OSError as exc:
-        raise EditorError(f"cannot read script file {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise EditorError(f"{p}: not a script: not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise EditorError(f"{p}: not valid TOML: {exc}") from None
-    return parse_script(data, str(p))
-
-
-class ScriptPlayer:
-    """Feeds a :class:`Script` into an editor, one call of :meth:`advance` per frame.
-
-    ``out_dir``: where ``save``/``export`` actions write (posture_NNN.npz, motion_NNN.npz).
-    """
-
-    def __init__(self, editor: PostureEditor, script: Script, out_dir: str | Path = ".") -> None:
-        self.editor = editor
-        self.script = script
-        self.out_dir = Path(out_dir)
-        self.written: list[Path] = []
-        self._i = 0
-        self._k = 0
-        self._start: np.ndarray | None = None
-        if script.record:
-            editor.start_recording()
-
-    @property
-    def done(self) -> bool:
-        return self._i >= len(self.script.events)
-
-    def advance(self) -> None:
-        """Apply this frame's part of the script (call before :meth:`PostureEditor.step`)."""
-        if self.done:
-            return
-        ed = self.editor
-        e = self.script.events[self._i]
-        if e.kind == "move":
-            if self._k == 0:
-                self._start = ed.handles[e.handle].position.copy()
-            end = e.to if e.to is not None else self._start + e.by
-            s = (self._k + 1) / e.frames
-            s = s * s * (3 - 2 * s)  # ease in and out, as a hand would
-            ed.drag(e.handle, self._start + (end - self._start) * s)
-            if self._k + 1 == e.frames:
-                ed.end_drag()
-        elif e.kind == "action" and self._k == 0:
-            self._act(e)
-        self._k += 1
-        if self._k >= e.frames:
-            self._i += 1
-            self._k = 0
-
-    def _act(self, e: ScriptEvent) -> None:
-        ed = self.editor
-        if e.action == "pin":
-            ed.set_pinned(e.handle, True)
-        elif e.action == "release":
-            ed.set_pinned(e.handle, False)
-        elif e.action == "toggle":
-            ed.toggle_pin(e.handle)
-        elif e.action == "undo":
-            ed.undo()
-        elif e.action == "reset":
-            ed.reset()
-        elif e.action == "method":
-            if e.method is None:
-                ed.toggle_method()
-            else:
-                ed.set_method(e.method)
-        elif e.action == "save":
-            self.written.append(ed.save_posture(next_free_path(self.out_dir, "posture")))
-        elif e.action == "record":
-            ed.start_recording()
-        elif e.action == "stop":
-            ed.stop_recording()
-        elif e.action == "export":
-            self.written.append(ed.export_recording(next_free_path(self.out_dir, "motion")))

@@ -25,9 +25,10 @@ from typing import TextIO
 import mujoco
 import numpy as np
 
-from ._atomic import atomic_write_text
-from .character import END_EFFECTORS
-from .editor import PostureEditor, Script, ScriptPlayer, next_free_path
+from .._atomic import atomic_write_text
+from ..character import END_EFFECTORS
+from .script import Script, ScriptPlayer
+from .state import PostureEditor, next_free_path
 
 # GLFW key codes
 KEY_BACKSPACE = 259
