@@ -105,25 +105,56 @@ def rot_z(a: float) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- analytic solvers
-def solve_arm(upper: np.ndarray, fore: np.ndarray, side: str,
-              prev_pitch: float | None = None) -> tuple[float, float, float]:
-    """Shoulder flexion, shoulder abduction and elbow flexion from arm directions.
+#: OP3 arm: shoulder-roll axis to elbow 0.0904 m, elbow to hand end 0.15 m (ROBOTIS-OP3-Common
+#: robotis_op3.structure.rarm.xacro r_el origin; op3_kinematics_dynamics.cpp r_arm_end).
+#: They weigh the upper arm and forearm in the arm-plane fit of :func:`solve_arm`.
+OP3_ARM_LENGTHS = (0.0904, 0.15)
 
-    ``upper`` (shoulder -> elbow) and ``fore`` (elbow -> wrist) are expressed in the
-    thorax frame. Chain: ``u = Ry(-pitch) Rx(-sign*roll) (0, 0, -1)`` with ``sign`` = -1
-    for the right arm. When the upper arm points straight sideways, pitch is undefined and
-    ``prev_pitch`` (or 0) is kept.
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def solve_arm(upper: np.ndarray, fore: np.ndarray, side: str,
+              prev_pitch: float | None = None, *,
+              lengths: tuple[float, float] = OP3_ARM_LENGTHS) -> tuple[float, float, float]:
+    """Shoulder flexion, shoulder abduction and signed elbow flexion of an OP3-class arm.
+
+    ``upper`` (shoulder -> elbow) and ``fore`` (elbow -> wrist) are directions in the
+    thorax frame. The robot's chain is ``Ry(-pitch) Rx(-sign*roll)`` then an elbow about
+    the roll axis (``sign`` = -1 for the right arm; elbow > 0 bends toward the midline).
+    Both bones therefore lie in one plane through the lateral axis, tilted forward by the
+    pitch. A human arm has a degree of freedom more (a forearm swung forward is out of that
+    plane), so the pitch is the plane through the lateral axis that best fits both bones
+    (least squares, weighted by the robot's squared bone lengths, pitch within +-90 deg),
+    and roll and elbow are the bones' angles projected into it. A forearm swung forward
+    thus tilts the arm forward instead of folding it across the body. When the fit leaves
+    the pitch undefined (both bones straight sideways), ``prev_pitch`` (or 0) is kept.
     """
     u = _unit(upper)
     f = _unit(fore)
     k = _side_sign(side)
-    phi = float(np.arcsin(np.clip(u[1], -1.0, 1.0)))  # rotation about +x
-    if np.hypot(u[0], u[2]) < 1e-6:
+    w1, w2 = lengths[0] ** 2, lengths[1] ** 2
+    M = (w1 * np.outer(u[[0, 2]], u[[0, 2]]) + w2 * np.outer(f[[0, 2]], f[[0, 2]]))
+    evals, evecs = np.linalg.eigh(M)
+    if evals[1] - evals[0] < 1e-9 * (w1 + w2):
         pitch = 0.0 if prev_pitch is None else float(prev_pitch)
     else:
-        pitch = float(-np.arctan2(-u[0], -u[2]))  # flexion = -(rotation about +y)
-    roll = k * phi
-    elbow = float(np.arccos(np.clip(np.dot(u, f), -1.0, 1.0)))
+        ax, az = evecs[:, 0]  # roll axis (cos p, 0, sin p): the plane normal
+        pitch = float(np.arctan2(az, ax))
+        if pitch > 0.5 * np.pi + 1e-12:
+            pitch -= np.pi
+        elif pitch <= -0.5 * np.pi - 1e-12:
+            pitch += np.pi
+    R = rot_y(-pitch)
+
+    def in_plane(v: np.ndarray) -> float:  # rotation about +x taking "down" toward v
+        w = R.T @ v
+        return float(np.arctan2(w[1], -w[2]))
+
+    th_u, th_f = in_plane(u), in_plane(f)
+    roll = _wrap(k * th_u)
+    elbow = _wrap(k * (th_u - th_f))
     return pitch, roll, elbow
 
 
@@ -175,6 +206,23 @@ def solve_leg(thigh: np.ndarray, shin: np.ndarray, foot_frame: np.ndarray,
     beta = float(np.arctan2(-A[2, 0], A[0, 0]))
     gamma = float(np.arctan2(-A[1, 2], A[1, 1]))
     return k * psi, k * phi, -theta, knee, -beta, k * gamma
+
+
+def flat_foot(foot_frame: np.ndarray) -> np.ndarray:
+    """The foot frame (world) with its sideways tilt removed: the sole's lateral axis level.
+
+    Robots stand on the whole sole; the source humanoid's feet carry the CMU rest pose's
+    roll (a vertical thigh leaves the foot rolled about 18 degrees), which would put the
+    robot on the edges of its feet. Heading and toe pitch are kept. A foot pointing
+    straight up or down keeps its frame.
+    """
+    F = np.asarray(foot_frame, dtype=float)
+    fwd = F[:, 0]
+    lat = np.cross(np.array([0.0, 0.0, 1.0]), fwd)
+    if np.linalg.norm(lat) < 0.2:  # within ~11 deg of vertical: no level lateral axis
+        return F
+    lat = _unit(lat)
+    return np.column_stack([fwd, lat, np.cross(fwd, lat)])
 
 
 def solve_head(head_forward: np.ndarray) -> tuple[float, float]:
@@ -303,7 +351,7 @@ class Retargeter:
             fore[s] = thorax.T @ (pos(f"{s}wrist") - pos(f"{s}radius"))
             thigh[s] = pelvis.T @ (pos(f"{s}tibia") - pos(f"{s}femur"))
             shin[s] = pelvis.T @ (pos(f"{s}foot") - pos(f"{s}tibia"))
-            foot[s] = pelvis.T @ frame(f"{s}foot")
+            foot[s] = pelvis.T @ flat_foot(frame(f"{s}foot"))
         head_forward = thorax.T @ frame("head")[:, 0]
         return BoneGeometry(upper, fore, thigh, shin, foot, head_forward)
 

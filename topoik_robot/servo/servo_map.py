@@ -22,8 +22,20 @@ A servo map is a TOML file (see ``hardware/op3.toml``)::
     min = -2.827433                     # rad, joint-angle limits
     max = 2.827433
     velocity_limit = 4.0                # rad/s
+    tracking_error = 0.3                # rad; optional, default [robot] tracking_error
 
-``source = "fixed"`` holds the joint at ``offset``. Every problem is a
+    [power]                             # optional: a board that powers the servos
+    id = 200                            # (the OP3's OpenCR), written before anything else
+    address = 24
+    value = 1
+    wait_s = 0.1
+
+    [faults]                            # optional: "hold" (default) or "torque_off"
+    late_reply = "hold"                 # a servo missed one status packet
+    tracking = "hold"                   # a servo is further than tracking_error from its goal
+
+``[robot]`` also takes ``tracking_error`` (rad, default 0.3) and ``approach_s`` (seconds of
+the safe start from the present pose to the first frame, default 4). ``source = "fixed"`` holds the joint at ``offset``. Every problem is a
 :class:`ServoMapError` naming the file and the servo.
 """
 
@@ -49,9 +61,14 @@ SUPPORTED_BAUDRATES = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000
                        921600, 1000000, 1152000, 2000000, 2500000, 3000000, 3500000, 4000000)
 
 _ROBOT_KEYS = {"name", "protocol", "baudrate", "model", "rate_hz", "temperature_limit",
-               "return_delay_us"}
+               "return_delay_us", "tracking_error", "approach_s"}
 _SERVO_KEYS = {"id", "model", "joint", "source", "feeds", "sign", "offset", "min", "max",
-               "velocity_limit"}
+               "velocity_limit", "tracking_error"}
+_POWER_KEYS = {"id", "address", "value", "wait_s"}
+FAULT_KINDS = ("late_reply", "tracking")
+FAULT_ACTIONS = ("hold", "torque_off")
+DEFAULT_TRACKING_ERROR = 0.3  # rad (17 deg, 196 ticks of an XM430)
+DEFAULT_APPROACH_S = 4.0  # ROBOTIS-OP3 op3_base_module/data/ini_pose.yaml: mov_time 4.0
 _REQUIRED_SERVO_KEYS = ("id", "model", "joint", "source", "min", "max", "velocity_limit")
 
 
@@ -69,6 +86,7 @@ class ServoSpec:
     min: float
     max: float
     velocity_limit: float
+    tracking_error: float = DEFAULT_TRACKING_ERROR  # rad
 
     @property
     def label(self) -> str:
@@ -102,16 +120,32 @@ class ServoSpec:
         return self.sign * value + self.offset
 
 
+@dataclass(frozen=True)
+class PowerStep:
+    """A one-byte write that powers the servo bus (the OP3's OpenCR: id 200, address 24 <- 1)."""
+
+    id: int
+    address: int
+    value: int
+    wait_s: float
+
+
 @lru_cache(maxsize=16)
-def _mjcf_joint_names(path: str) -> frozenset[str]:
+def _mjcf_joint_ranges(path: str) -> dict[str, tuple[float, float] | None]:
+    """Joint name -> (lo, hi) radians of an MJCF, None for an unlimited joint."""
     import mujoco
 
     try:
         m = mujoco.MjModel.from_xml_path(path)
     except ValueError as exc:
         raise ModelError(f"cannot load MJCF {path}: {exc}") from exc
-    return frozenset(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or ""
-                     for j in range(m.njnt))
+    return {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or "":
+            (tuple(float(x) for x in m.jnt_range[j]) if m.jnt_limited[j] else None)
+            for j in range(m.njnt)}
+
+
+def _mjcf_joint_names(path: str) -> frozenset[str]:
+    return frozenset(_mjcf_joint_ranges(path))
 
 
 def default_source_joints() -> frozenset[str] | None:
@@ -129,7 +163,9 @@ class ServoMap:
     def __init__(self, servos: Iterable[ServoSpec], *, name: str = "robot", protocol: float = 2.0,
                  baudrate: int = 1_000_000, rate_hz: float = 50.0,
                  temperature_limit: float = 70.0, model_path: Path | None = None,
-                 path: Path | None = None, return_delay_us: int | None = None) -> None:
+                 path: Path | None = None, return_delay_us: int | None = None,
+                 approach_s: float = DEFAULT_APPROACH_S, power: PowerStep | None = None,
+                 faults: Mapping[str, str] | None = None) -> None:
         self.servos: tuple[ServoSpec, ...] = tuple(sorted(servos, key=lambda s: s.id))
         self.name = name
         self.protocol = float(protocol)
@@ -139,6 +175,9 @@ class ServoMap:
         self.model_path = model_path
         self.path = path
         self.return_delay_us = return_delay_us
+        self.approach_s = float(approach_s)
+        self.power = power
+        self.faults = {k: "hold" for k in FAULT_KINDS} | dict(faults or {})
         self._by_id = {s.id: s for s in self.servos}
         self._by_joint = {s.joint: s for s in self.servos}
         self._sign = np.array([s.sign for s in self.servos])
@@ -147,6 +186,7 @@ class ServoMap:
         self.lower = np.array([s.min for s in self.servos])
         self.upper = np.array([s.max for s in self.servos])
         self.velocity_limits = np.array([s.velocity_limit for s in self.servos])
+        self.tracking_errors = np.array([s.tracking_error for s in self.servos])
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -179,10 +219,10 @@ class ServoMap:
         """Validate a parsed map (the TOML structure as nested dicts and lists)."""
         if not isinstance(data, Mapping):
             raise ServoMapError(f"{where}: a servo map must be a table")
-        unknown = set(data) - {"robot", "servo"}
+        unknown = set(data) - {"robot", "servo", "power", "faults"}
         if unknown:
             raise ServoMapError(f"{where}: unknown top-level key(s) {_names(unknown)}; "
-                                "expected [robot] and [[servo]]")
+                                "expected [robot], [[servo]], [power] and [faults]")
         robot = data.get("robot", {})
         if not isinstance(robot, Mapping):
             raise ServoMapError(f"{where}: [robot] must be a table")
@@ -213,6 +253,15 @@ class ServoMap:
             if not 0 <= return_delay <= 508 or return_delay % 2:
                 raise ServoMapError(f"{rw}: return_delay_us must be an even number of "
                                     f"microseconds in 0..508, got {return_delay}")
+        tracking = _number(robot.get("tracking_error", DEFAULT_TRACKING_ERROR),
+                           "tracking_error", rw)
+        if not 0.0 < tracking <= math.pi:
+            raise ServoMapError(f"{rw}: tracking_error must be in (0, pi] rad, got {tracking}")
+        approach = _number(robot.get("approach_s", DEFAULT_APPROACH_S), "approach_s", rw)
+        if not 0.0 <= approach <= 60.0:
+            raise ServoMapError(f"{rw}: approach_s must be in [0, 60] s, got {approach}")
+        power = _parse_power(data.get("power"), where, protocol)
+        faults = _parse_faults(data.get("faults"), where)
         model_path = None
         if "model" in robot:
             if not isinstance(robot["model"], str):
@@ -224,6 +273,7 @@ class ServoMap:
             except ModelError as exc:
                 raise ServoMapError(f"{rw}: {exc}") from exc
         robot_set = frozenset(robot_joints) if robot_joints is not None else None
+        ranges = _mjcf_joint_ranges(str(model_path)) if model_path is not None else {}
         if source_joints is None:
             source_set = default_source_joints()
         else:
@@ -236,7 +286,7 @@ class ServoMap:
         seen_ids: dict[int, int] = {}
         seen_joints: dict[str, int] = {}
         for i, raw in enumerate(raw_servos, start=1):
-            spec = _parse_servo(raw, i, where, protocol, robot_set, source_set)
+            spec = _parse_servo(raw, i, where, protocol, robot_set, source_set, tracking)
             if spec.id in seen_ids:
                 raise ServoMapError(f"{where}: servo #{i} ({spec.joint}): duplicate id {spec.id} "
                                     f"(already used by servo #{seen_ids[spec.id]})")
@@ -245,10 +295,16 @@ class ServoMap:
                                     f"already driven by servo #{seen_joints[spec.joint]}")
             seen_ids[spec.id] = i
             seen_joints[spec.joint] = i
+            rng = ranges.get(spec.joint)
+            if rng is not None and (spec.min < rng[0] - 1e-5 or spec.max > rng[1] + 1e-5):
+                raise ServoMapError(f"{where}: servo #{i} ({spec.joint}): limits "
+                                    f"[{spec.min:.4f}, {spec.max:.4f}] rad exceed the robot "
+                                    f"model's joint range [{rng[0]:.4f}, {rng[1]:.4f}]")
             specs.append(spec)
         return cls(specs, name=name, protocol=protocol, baudrate=baudrate, rate_hz=rate_hz,
                    temperature_limit=temp, model_path=model_path, path=path,
-                   return_delay_us=return_delay)
+                   return_delay_us=return_delay, approach_s=approach, power=power,
+                   faults=faults)
 
     # ------------------------------------------------------------------ access
     def __len__(self) -> int:
@@ -353,9 +409,50 @@ def _resolve_model(name: str, base_dir: Path | None, where: str) -> Path:
     raise ServoMapError(f"{where}: robot model file not found: {name}")
 
 
+def _parse_power(raw: object, where: str, protocol: float) -> PowerStep | None:
+    if raw is None:
+        return None
+    w = f"{where}: [power]"
+    if not isinstance(raw, Mapping):
+        raise ServoMapError(f"{w} must be a table")
+    bad = set(raw) - _POWER_KEYS
+    if bad:
+        raise ServoMapError(f"{w}: unknown key(s) {_names(bad)}; known: {_names(_POWER_KEYS)}")
+    missing = [k for k in ("id", "address", "value") if k not in raw]
+    if missing:
+        raise ServoMapError(f"{w}: missing key(s) {', '.join(missing)}")
+    pid = _integer(raw["id"], "id", w)
+    if not 0 <= pid <= (252 if protocol == 2.0 else 253):
+        raise ServoMapError(f"{w}: id {pid} is not a valid Dynamixel id")
+    address = _integer(raw["address"], "address", w)
+    value = _integer(raw["value"], "value", w)
+    if not 0 <= address <= 0xFFFF or not 0 <= value <= 0xFF:
+        raise ServoMapError(f"{w}: address must be in 0..65535 and value in 0..255")
+    wait = _number(raw.get("wait_s", 0.1), "wait_s", w)
+    if not 0.0 <= wait <= 10.0:
+        raise ServoMapError(f"{w}: wait_s must be in [0, 10] s, got {wait}")
+    return PowerStep(pid, address, value, wait)
+
+
+def _parse_faults(raw: object, where: str) -> dict[str, str]:
+    if raw is None:
+        return {}
+    w = f"{where}: [faults]"
+    if not isinstance(raw, Mapping):
+        raise ServoMapError(f"{w} must be a table")
+    bad = set(raw) - set(FAULT_KINDS)
+    if bad:
+        raise ServoMapError(f"{w}: unknown key(s) {_names(bad)}; known: {_names(FAULT_KINDS)}")
+    for k, v in raw.items():
+        if v not in FAULT_ACTIONS:
+            raise ServoMapError(f"{w}: {k} must be one of {', '.join(FAULT_ACTIONS)}, got {v!r}")
+    return dict(raw)
+
+
 def _parse_servo(raw: object, i: int, where: str, protocol: float,
                  robot_joints: frozenset[str] | None,
-                 source_joints: frozenset[str] | None) -> ServoSpec:
+                 source_joints: frozenset[str] | None,
+                 tracking_default: float = DEFAULT_TRACKING_ERROR) -> ServoSpec:
     if not isinstance(raw, Mapping):
         raise ServoMapError(f"{where}: servo #{i} must be a table")
     sid = raw.get("id")
@@ -424,5 +521,9 @@ def _parse_servo(raw: object, i: int, where: str, protocol: float,
     if not 0.0 < vel <= model.max_velocity:
         raise ServoMapError(f"{w}: velocity_limit must be in (0, {model.max_velocity:.2f}] rad/s "
                             f"for {model.name}, got {vel}")
+    tracking = _number(raw.get("tracking_error", tracking_default), "tracking_error", w)
+    if not 0.0 < tracking <= math.pi:
+        raise ServoMapError(f"{w}: tracking_error must be in (0, pi] rad, got {tracking}")
     return ServoSpec(id=sid, model=model, joint=joint, source=source, feeds=tuple(feeds),
-                     sign=sign, offset=offset, min=lo, max=hi, velocity_limit=vel)
+                     sign=sign, offset=offset, min=lo, max=hi, velocity_limit=vel,
+                     tracking_error=tracking)
