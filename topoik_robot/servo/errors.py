@@ -10,10 +10,14 @@ class ServoMapError(ServoError, ValueError):
 
 
 class ServoCommError(ServoError):
-    """A servo did not answer (or answered garbage) after the bounded number of retries.
+    """A servo did not answer (or answered garbage) after the bounded number of retries,
+    or the port itself failed (``servo_ids`` empty: unplugged adapter, missing device).
 
-    ``servo_ids`` lists the servos that could not be reached.
+    ``servo_ids`` lists the servos that could not be reached. Always critical: torque is
+    turned off (best effort) before it propagates.
     """
+
+    critical = True
 
     def __init__(self, message: str, servo_ids: tuple[int, ...] = ()) -> None:
         super().__init__(message)
@@ -21,15 +25,26 @@ class ServoCommError(ServoError):
 
 
 class ServoFaultError(ServoError):
-    """A servo reported a fault: hardware error status, overheating, a refused command.
+    """A servo reported a fault: hardware error status, overheating, a refused command,
+    lost torque, or it is further from its goal than the map's tracking error.
 
     ``servo_id`` is the servo, ``bits`` the hardware error status (0 when not applicable).
+    ``critical`` faults (overload, overheating, electrical) turn torque off; the others
+    follow the map's fault policy (``[faults]``: hold the pose, or torque off).
     """
 
-    def __init__(self, message: str, servo_id: int | None = None, bits: int = 0) -> None:
+    def __init__(self, message: str, servo_id: int | None = None, bits: int = 0, *,
+                 critical: bool = True) -> None:
         super().__init__(message)
         self.servo_id = servo_id
         self.bits = bits
+        self.critical = critical
+
+
+class ServoCollisionError(ServoError):
+    """A pose about to be streamed self-penetrates on the servo model."""
+
+    critical = False
 
 
 class ServoDependencyError(ServoError, ImportError):

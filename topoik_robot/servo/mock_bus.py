@@ -24,20 +24,40 @@ and answers with status packets like a servo would:
   simulated milliseconds, not real ones.
 * An unknown (or disconnected) ID stays silent.
 
+* USB latency: a status packet reaches the host ``latency_ms`` after the servo sent it
+  (default 16 ms, the FTDI latency timer's default, which the SDK also assumes), as on a
+  real USB adapter; tests may pass ``latency_ms=0``.
+* A power board (``[power]`` of a servo map, the OP3's OpenCR): the servos stay silent
+  until the host writes the power value to it.
+* One host at a time: opening the port twice fails, like an exclusively opened device.
+
 Fault injection: :meth:`MockBus.drop_replies`, :meth:`MockBus.corrupt_replies`,
 :meth:`MockBus.corrupt_instructions`, :meth:`MockBus.set_hardware_error`,
-:meth:`MockBus.set_temperature`, :meth:`MockBus.disconnect` (now or at a simulated time).
+:meth:`MockBus.set_temperature`, :meth:`MockBus.disconnect` (now or at a simulated time),
+and :meth:`MockBus.inject` for command-line specs (``reboot:13@1.0``, ``block:14@0.5``,
+``unplug@1.0``, ``crc:0.01``).
 """
 
 from __future__ import annotations
 
+import errno
+import random
+import re
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from . import packets as P
 from .control_table import SERVO_MODELS, ServoModel, baud_code, baud_of
-from .errors import require_sdk
+from .errors import ServoError, require_sdk
+
+FTDI_LATENCY_MS = 16.0  # the FTDI latency timer's default (and dynamixel_sdk's LATENCY_TIMER)
+BLOCKED_OVERLOAD_S = 1.0  # a blocked servo pushing this long raises its overload error
+OVERLOAD_BIT = 0x20  # XM430 Hardware Error Status bit 5: overload
+
+
+class MockBusError(ServoError):
+    """The bus emulator was set up wrongly (bad protocol, duplicate id, bad fault spec)."""
 
 
 class SimClock:
@@ -90,6 +110,7 @@ class MockServo:
         self.offline_at: float | None = None
         self.registered: tuple[int, bytes] | None = None
         self.last_error = 0
+        self.blocked_since: float | None = None  # injected: the joint cannot move
         self._t: float | None = None
 
     # ------------------------------------------------------------------ memory
@@ -168,6 +189,11 @@ class MockServo:
         self._t = t
         goal = float(self.goal)
         moving = False
+        if self.blocked_since is not None:
+            if (self.torque and t - self.blocked_since > BLOCKED_OVERLOAD_S
+                    and abs(goal - self._pos) > 20):
+                self.hardware_error = self.hardware_error | OVERLOAD_BIT
+            dt = 0.0
         if self.torque and dt > 0:
             step = self._speed_ticks() * dt
             d = goal - self._pos
@@ -266,16 +292,21 @@ class MockSerial:
         self.is_open = True
         self.bytesize = 8
 
-    def write(self, data) -> int:
+    def _check(self) -> None:
         if not self.is_open:
             raise OSError("mock serial port is closed")
+        self.bus.run_events()
+        if self.bus.unplugged:
+            raise OSError(errno.EIO, "Input/output error (the adapter was unplugged)")
+
+    def write(self, data) -> int:
+        self._check()
         raw = bytes(data)
         self.bus.host_write(raw, self.baudrate)
         return len(raw)
 
     def read(self, size: int = 1) -> bytes:
-        if not self.is_open:
-            raise OSError("mock serial port is closed")
+        self._check()
         return self.bus.host_read(size)
 
     @property
@@ -303,9 +334,12 @@ class MockBus:
 
     def __init__(self, protocol: float = 2.0, baudrate: int = 1_000_000,
                  clock: Callable[[], float] | None = None, *, wire_time: bool = True,
-                 poll_dt: float = 1e-4) -> None:
+                 poll_dt: float = 1e-4, latency_ms: float = FTDI_LATENCY_MS) -> None:
         if protocol not in (1.0, 2.0):
-            raise ValueError(f"protocol must be 1.0 or 2.0, got {protocol}")
+            raise MockBusError(f"protocol must be 1.0 or 2.0, got {protocol}")
+        if not latency_ms >= 0:
+            raise MockBusError(f"latency_ms must be >= 0, got {latency_ms}")
+        self.latency_ms = float(latency_ms)
         self.protocol = float(protocol)
         self.baudrate = int(baudrate)
         self.clock = clock if clock is not None else SimClock()
@@ -324,6 +358,13 @@ class MockBus:
         self._corrupt: dict[int, int] = {}
         self._corrupt_instructions = 0
         self.serial: MockSerial | None = None
+        self._later: list[tuple[float, bytes]] = []  # status bytes still in the USB adapter
+        self._events: list[tuple[float, Callable[[], None]]] = []
+        self.unplugged = False
+        self.crc_rate = 0.0
+        self._rng = random.Random(0)
+        self.power: tuple[int, int, int] | None = None  # (board id, address, value)
+        self.power_mem = bytearray(256)
 
     def __repr__(self) -> str:
         return (f"MockBus(protocol={self.protocol}, baudrate={self.baudrate}, "
@@ -335,11 +376,13 @@ class MockBus:
     # ------------------------------------------------------------------ setup
     def add_servo(self, dxl_id: int, model: str | ServoModel = "XM430-W350",
                   present: int | None = None) -> MockServo:
+        if isinstance(model, str) and model not in SERVO_MODELS:
+            raise MockBusError(f"unknown servo model {model!r}; known: {', '.join(SERVO_MODELS)}")
         m = SERVO_MODELS[model] if isinstance(model, str) else model
         if m.protocol != self.protocol:
-            raise ValueError(f"{m.name} speaks protocol {m.protocol}, the bus {self.protocol}")
+            raise MockBusError(f"{m.name} speaks protocol {m.protocol}, the bus {self.protocol}")
         if self.find(dxl_id) is not None:
-            raise ValueError(f"a servo with id {dxl_id} is already on the bus")
+            raise MockBusError(f"a servo with id {dxl_id} is already on the bus")
         s = MockServo(dxl_id, m, present=present, baudrate=self.baudrate)
         s.update(self.now())
         self.servos.append(s)
@@ -352,7 +395,15 @@ class MockBus:
         bus = cls(protocol=servo_map.protocol, baudrate=servo_map.baudrate, clock=clock, **kwargs)
         for s in servo_map.servos:
             bus.add_servo(s.id, s.model, present=(present or {}).get(s.id))
+        step = getattr(servo_map, "power", None)
+        if step is not None:
+            bus.power = (step.id, step.address, step.value)
         return bus
+
+    @property
+    def powered(self) -> bool:
+        """Servo power is on (always, without a power board)."""
+        return self.power is None or self.power_mem[self.power[1]] == self.power[2]
 
     def find(self, dxl_id: int) -> MockServo | None:
         for s in self.servos:
@@ -363,7 +414,7 @@ class MockBus:
     def servo(self, dxl_id: int) -> MockServo:
         s = self.find(dxl_id)
         if s is None:
-            raise KeyError(f"no servo with id {dxl_id} on the mock bus")
+            raise MockBusError(f"no servo with id {dxl_id} on the mock bus")
         s.update(self.now())
         return s
 
@@ -385,9 +436,14 @@ class MockBus:
 
     # ------------------------------------------------------------------ SDK glue
     def open_serial(self, port: str = "mock", baudrate: int | None = None) -> MockSerial:
+        if self.serial is not None and self.serial.is_open:
+            raise OSError(errno.EBUSY, "the mock port is already open (opened exclusively)")
+        if self.unplugged:
+            raise OSError(errno.ENOENT, "no such port (the mock adapter is unplugged)")
         self.serial = MockSerial(self, port, baudrate or self.baudrate)
         self._in.clear()
         self._out.clear()
+        self._later.clear()
         return self.serial
 
     def port_handler(self, port_name: str = "mock", latency_timer_ms: float | None = None):
@@ -395,15 +451,29 @@ class MockBus:
         return mock_port_handler_class()(self, port_name, latency_timer_ms)
 
     # ------------------------------------------------------------------ wire
+    def _release(self) -> None:
+        """Move the status bytes whose USB latency has passed to the host's buffer."""
+        if not self._later:
+            return
+        now = self.now()
+        while self._later and self._later[0][0] <= now + 1e-12:
+            self._out.extend(self._later.pop(0)[1])
+
     def pending(self) -> int:
+        self._release()
         return len(self._out)
 
     def flush_output(self) -> None:
         self._out.clear()
+        self._later.clear()
 
     def host_read(self, size: int) -> bytes:
+        self._release()
         if not self._out:
-            self._advance(self.poll_dt)  # the SDK is polling: time passes
+            if self._later and self.simulated:  # waiting for the adapter: jump to it
+                self._advance(max(self.poll_dt, self._later[0][0] - self.now()))
+            else:
+                self._advance(self.poll_dt)  # the SDK is polling: time passes
             return b""
         n = min(size, len(self._out))
         data = bytes(self._out[:n])
@@ -411,6 +481,7 @@ class MockBus:
         return data
 
     def host_write(self, data: bytes, baudrate: float) -> None:
+        self.run_events()
         self.tx_log.append(bytes(data))
         if self._corrupt_instructions and len(data) > 3:
             self._corrupt_instructions -= 1
@@ -436,9 +507,10 @@ class MockBus:
     def _listeners(self, baudrate: float) -> list[MockServo]:
         t = self.now()
         out = []
+        powered = self.powered
         for s in self.servos:
             s.update(t)
-            if s.online and abs(s.baudrate - baudrate) <= 0.03 * baudrate:
+            if powered and s.online and abs(s.baudrate - baudrate) <= 0.03 * baudrate:
                 out.append(s)
         return sorted(out, key=lambda s: s.id)
 
@@ -447,19 +519,46 @@ class MockBus:
         if self._drop.get(sid, 0) > 0:
             self._drop[sid] -= 1
             return
-        if self._corrupt.get(sid, 0) > 0:
-            self._corrupt[sid] -= 1
+        if self._corrupt.get(sid, 0) > 0 or (self.crc_rate and
+                                             self._rng.random() < self.crc_rate):
+            if self._corrupt.get(sid, 0) > 0:
+                self._corrupt[sid] -= 1
             packet = bytearray(packet)
             packet[-1] ^= 0xFF  # breaks the CRC / checksum
             packet = bytes(packet)
         if self.wire_time and self.serial is not None:
             self._advance(servo.get("return_delay_time") * 2e-6
                           + len(packet) * 10.0 / self.serial.baudrate)
-        self.rx_log.append(packet)
-        self._out.extend(packet)
+        self._send_raw(packet)
 
     # ------------------------------------------------------------------ dispatch
+    def _dispatch_power_board(self, pkt: P.Packet) -> None:
+        """The power board (Protocol 2.0): PING, READ and WRITE of its memory."""
+        bid = self.power[0]
+        if not pkt.crc_ok:
+            return
+        prm = pkt.params
+        if pkt.inst == P.INST_PING:
+            self._send_raw(P.build_status2(bid, 0, bytes([0, 0, 0])))
+        elif pkt.inst == P.INST_WRITE and len(prm) >= 3:
+            addr = prm[0] | prm[1] << 8
+            self.power_mem[addr:addr + len(prm) - 2] = prm[2:]
+            self._send_raw(P.build_status2(bid, 0))
+        elif pkt.inst == P.INST_READ and len(prm) == 4:
+            addr, n = prm[0] | prm[1] << 8, prm[2] | prm[3] << 8
+            self._send_raw(P.build_status2(bid, 0, bytes(self.power_mem[addr:addr + n])))
+
+    def _send_raw(self, packet: bytes) -> None:
+        self.rx_log.append(packet)
+        if self.latency_ms > 0:
+            self._later.append((self.now() + self.latency_ms / 1000.0, packet))
+        else:
+            self._out.extend(packet)
+
     def _dispatch(self, pkt: P.Packet, baudrate: float) -> None:
+        if self.power is not None and pkt.id == self.power[0] and self.protocol == 2.0:
+            self._dispatch_power_board(pkt)
+            return
         listeners = self._listeners(baudrate)
         if pkt.id == P.BROADCAST_ID:
             targets = listeners
@@ -694,9 +793,75 @@ class MockBus:
     def reconnect(self, dxl_id: int) -> None:
         s = self.find(dxl_id)
         if s is None:
-            raise KeyError(f"no servo with id {dxl_id} on the mock bus")
+            raise MockBusError(f"no servo with id {dxl_id} on the mock bus")
         s.online = True
         s.offline_at = None
+
+    def at(self, t: float, action: Callable[[], None]) -> None:
+        """Run ``action`` once the bus clock reaches ``t`` seconds."""
+        self._events.append((float(t), action))
+        self._events.sort(key=lambda e: e[0])
+
+    def run_events(self) -> None:
+        now = self.now()
+        while self._events and self._events[0][0] <= now:
+            self._events.pop(0)[1]()
+
+    def block(self, dxl_id: int, at: float | None = None) -> None:
+        """The servo's joint jams (now or at ``at`` s): it stops moving, and after
+        pushing for a second it reports an overload."""
+        s = self.servo(dxl_id)
+
+        def jam() -> None:
+            s.update(self.now())
+            s.blocked_since = self.now()
+
+        jam() if at is None else self.at(at, jam)
+
+    def reboot_servo(self, dxl_id: int, at: float | None = None) -> None:
+        """The servo reboots by itself (brown-out): torque off, error cleared."""
+        s = self.servo(dxl_id)
+
+        def boot() -> None:
+            s.update(self.now())
+            s.reboot()
+
+        boot() if at is None else self.at(at, boot)
+
+    def unplug(self, at: float | None = None) -> None:
+        """The USB adapter disappears: every port access raises ``OSError``."""
+        def pull() -> None:
+            self.unplugged = True
+
+        pull() if at is None else self.at(at, pull)
+
+    _FAULT = re.compile(r"^(?:(reboot|block):(\d+)@([0-9.]+)|(unplug)@([0-9.]+)|"
+                        r"(crc):([0-9.]+))$")
+
+    def inject(self, spec: str, offset: float = 0.0) -> None:
+        """A fault from a command-line spec; times are seconds after ``offset``.
+
+        ``reboot:ID@T`` the servo reboots, ``block:ID@T`` its joint jams, ``unplug@T`` the
+        adapter goes away, ``crc:P`` each status packet is corrupted with probability P.
+        """
+        m = self._FAULT.match(spec.strip())
+        if m is None:
+            raise MockBusError(f"bad mock fault {spec!r}: use reboot:ID@T, block:ID@T, "
+                               f"unplug@T or crc:P (T in seconds, P in [0, 1])")
+        try:
+            if m.group(1):
+                t = offset + float(m.group(3))
+                sid = int(m.group(2))
+                (self.reboot_servo if m.group(1) == "reboot" else self.block)(sid, at=t)
+            elif m.group(4):
+                self.unplug(at=offset + float(m.group(5)))
+            else:
+                p = float(m.group(7))
+                if not 0.0 <= p <= 1.0:
+                    raise ValueError(p)
+                self.crc_rate = p
+        except ValueError:
+            raise MockBusError(f"bad mock fault {spec!r}: a number is out of range") from None
 
     # ------------------------------------------------------------------ views
     def positions(self) -> dict[int, int]:

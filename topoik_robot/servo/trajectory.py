@@ -36,3 +36,22 @@ def limit_step(current: np.ndarray, target: np.ndarray, vmax: np.ndarray, dt: fl
     """Move ``current`` toward ``target`` by at most ``vmax * dt`` per servo."""
     step = np.asarray(vmax, dtype=float) * dt
     return current + np.clip(np.asarray(target) - current, -step, step)
+
+
+def approach_path(start: np.ndarray, goal: np.ndarray, duration: float, rate_hz: float,
+                  vmax: np.ndarray) -> np.ndarray:
+    """Samples (N, S) of a slow minimum-jerk move from ``start`` to ``goal`` (excluded).
+
+    The move takes ``duration`` seconds, stretched when a joint would exceed its velocity
+    limit (peak speed of a minimum-jerk move is 1.875 x the mean). Empty when ``duration``
+    is 0 or the two poses are equal.
+    """
+    a, b = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    gap = np.abs(b - a)
+    if duration <= 0 or not np.any(gap > 1e-12):
+        return np.zeros((0, a.size))
+    need = float(np.max(1.875 * gap / np.asarray(vmax, dtype=float)))
+    n = int(math.ceil(max(duration, need) * rate_hz))
+    s = np.arange(n) / n
+    s = s ** 3 * (10.0 - 15.0 * s + 6.0 * s ** 2)
+    return a + s[:, None] * (b - a)
