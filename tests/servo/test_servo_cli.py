@@ -84,7 +84,7 @@ def test_play_rejects_bad_inputs(tmp_path, motion, capsys):
     code, _, err = run(["servo", "play", str(tmp_path / "narrow.npz"), "--port", "mock"], capsys)
     assert code == 1 and "nq" in err
     code, _, err = run(["servo", "play", str(motion), "--port", "/dev/no-such-tty"], capsys)
-    assert code == 1 and "cannot open servo port /dev/no-such-tty" in err
+    assert code == 1 and "/dev/no-such-tty: no such port; use --port mock for a dry run" in err
     bad_map = tmp_path / "bad.toml"
     text = data_path("hardware", "op3.toml").read_text()
     bad_map.write_text(text.replace("id = 5\n", "id = 3\n"))

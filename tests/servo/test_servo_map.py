@@ -34,8 +34,20 @@ def test_op3_map():
     assert m.protocol == 2.0 and m.baudrate == 2_000_000 and len(m) == 20
     assert {s.id: s.joint for s in m} == OP3_IDS
     assert all(s.model is XM430_W350 for s in m)
-    assert all(math.isclose(s.max, 0.9 * math.pi, rel_tol=1e-6) for s in m)
-    assert all(math.isclose(s.min, -0.9 * math.pi, rel_tol=1e-6) for s in m)
+    # op3_kinematics_dynamics.cpp ranges, in multiples of pi
+    want = {"sho_pitch": (-0.5, 0.5), "el": (-0.5, 0.5), "hip_yaw": (-0.45, 0.45),
+            "hip_roll": (-0.3, 0.3), "hip_pitch": (-0.4, 0.4), "ank_pitch": (-0.45, 0.45),
+            "ank_roll": (-0.45, 0.45), "head_pan": (-0.5, 0.5), "head_tilt": (-0.5, 0.5),
+            "r_sho_roll": (-0.5, 0.3), "l_sho_roll": (-0.3, 0.5), "r_knee": (-0.7, 0.1),
+            "l_knee": (-0.1, 0.7)}
+    for s in m:
+        lo, hi = want.get(s.joint) or want[s.joint[2:]]
+        assert (s.min, s.max) == pytest.approx((lo * math.pi, hi * math.pi), abs=1e-6), s.joint
+    # the hanging arm (abduction 0) is sho_roll -+pi/2: ticks 1024 / 3072
+    assert m.by_joint("r_sho_roll").angle_to_ticks(m.by_joint("r_sho_roll").offset) == 1024
+    assert m.by_joint("l_sho_roll").angle_to_ticks(m.by_joint("l_sho_roll").offset) == 3072
+    assert m.power is not None and (m.power.id, m.power.address, m.power.value) == (200, 24, 1)
+    assert m.approach_s == 4.0 and np.all(m.tracking_errors > 0)
     assert all(s.source in CHANNELS and s.feeds and s.velocity_limit > 0 for s in m)
     assert m.model_path.name == "servo_humanoid.xml"
 
@@ -56,8 +68,8 @@ def test_tick_conversion():
     assert AX_12A.angle_to_ticks(math.radians(300 / 1024)) == 513
     m = ServoMap.load()
     s = m.by_id(1)
-    assert s.min_tick == 205 and s.max_tick == 3891  # +-0.9 pi, rounded inward
-    assert s.angle_to_ticks(100.0) == 3891 and s.angle_to_ticks(-100.0) == 205
+    assert s.min_tick == 1024 and s.max_tick == 3072  # +-0.5 pi
+    assert s.angle_to_ticks(100.0) == 3072 and s.angle_to_ticks(-100.0) == 1024
     assert abs(s.ticks_to_angle(s.angle_to_ticks(0.3)) - 0.3) < 1 / 651
 
 
@@ -73,7 +85,7 @@ def test_channels_to_angles_sign_offset_clamp():
     assert a[m.index_of(1)] == pytest.approx(0.6)
     assert a[m.index_of(2)] == pytest.approx(-0.5)
     assert a[m.index_of(13)] == pytest.approx(-5.0)
-    assert m.clamp(a)[m.index_of(13)] == pytest.approx(-0.9 * math.pi, rel=1e-6)
+    assert m.clamp(a)[m.index_of(13)] == pytest.approx(-0.7 * math.pi, rel=1e-6)
 
 
 def bad(mutate, *needles):

@@ -243,7 +243,7 @@ def test_disconnect_at_a_simulated_time():
 # ---------------------------------------------------------------------- motion
 def test_present_position_moves_at_profile_velocity_in_simulated_time():
     clock = SimClock()
-    bus = MockBus(baudrate=2_000_000, clock=clock, wire_time=False)
+    bus = MockBus(baudrate=2_000_000, clock=clock, wire_time=False, latency_ms=0)
     bus.add_servo(1)
     port = bus.port_handler()
     port.openPort()

@@ -44,14 +44,24 @@ def leg_geometry(psi, phi, theta, knee, beta, gamma):
 
 
 # ---------------------------------------------------------------------- solvers
-@given(st.floats(-3.0, 3.0), angle, st.floats(0.0, 2.8), st.sampled_from("rl"))
+@given(st.floats(-1.5, 1.5), st.floats(-3.0, 3.0), st.floats(-2.8, 2.8), st.sampled_from("rl"))
 @settings(max_examples=300, deadline=None)
 def test_arm_round_trip(pitch, roll, elbow, side):
+    """An arm the OP3 chain can make is reproduced exactly (both bones)."""
     u, f = arm_directions(pitch, roll, elbow, side)
     p, r, e = solve_arm(u, f, side)
-    assert math.isclose(r, roll, abs_tol=1e-6)
-    assert math.isclose(e, elbow, abs_tol=1e-5)
-    assert deg_between(arm_directions(p, r, e, side)[0], u) < 1e-4
+    assert abs(p) <= math.pi / 2 + 1e-9
+    u2, f2 = arm_directions(p, r, e, side)
+    assert deg_between(u2, u) < 1e-4 and deg_between(f2, f) < 1e-4
+
+
+def test_forearm_swung_forward_tilts_the_arm_instead_of_folding_it_inward():
+    """A human elbow bent 90 deg forward (hanging upper arm): the OP3 elbow, which bends in
+    the roll plane, stays nearly straight and the arm points forward-down."""
+    for side in "rl":
+        p, r, e = solve_arm(DOWN, np.array([1.0, 0.0, 0.0]), side)
+        assert 40 < math.degrees(p) < 65 and abs(math.degrees(e)) < 1.0
+        assert abs(math.degrees(r)) < 1.0
 
 
 @given(angle, st.floats(-1.2, 1.2), st.floats(-2.5, 1.2), st.floats(0.06, 2.5),
@@ -95,7 +105,7 @@ def robot_frames(angles: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-@given(st.lists(angle, min_size=16, max_size=16), st.lists(st.floats(0.1, 2.0), min_size=4,
+@given(st.lists(angle, min_size=16, max_size=16), st.lists(st.floats(0.1, 1.5), min_size=4,
                                                              max_size=4))
 @settings(max_examples=150, deadline=None)
 def test_op3_map_signs_and_mjcf_axes_reproduce_synthetic_geometry(a, bends):
@@ -103,10 +113,10 @@ def test_op3_map_signs_and_mjcf_axes_reproduce_synthetic_geometry(a, bends):
     ch = np.zeros(len(CHANNELS))
     want = {}
     for i, s in enumerate("rl"):
-        u, f = arm_directions(a[3 * i], a[3 * i + 1], bends[i], s)
+        u, f = arm_directions(a[3 * i], 0.8 * abs(a[3 * i + 1]), bends[i], s)
         ch[CHANNEL_INDEX[f"{s}shoulder.pitch"]:CHANNEL_INDEX[f"{s}shoulder.pitch"] + 3] = \
             solve_arm(u, f, s)
-        t, sh, F = leg_geometry(a[6 + 4 * i] * 0.5, a[7 + 4 * i] * 0.5, a[8 + 4 * i],
+        t, sh, F = leg_geometry(a[6 + 4 * i] * 0.5, a[7 + 4 * i] * 0.5, a[8 + 4 * i] * 0.85,
                                 bends[2 + i], a[9 + 4 * i], a[6] * 0.5)
         j = CHANNEL_INDEX[f"{s}hip.yaw"]
         ch[j:j + 6] = solve_leg(t, sh, F, s)
@@ -114,11 +124,12 @@ def test_op3_map_signs_and_mjcf_axes_reproduce_synthetic_geometry(a, bends):
     h = rot_z(a[14]) @ rot_y(-0.5 * a[15]) @ np.array([1.0, 0.0, 0.0])
     ch[CHANNEL_INDEX["head.pan"]:] = solve_head(h)
     angles = SMAP.angles_from_channels(ch)
-    assert np.array_equal(SMAP.clamp(angles), angles)  # all inside +-0.9 pi
+    assert np.array_equal(SMAP.clamp(angles), angles)  # all inside the OP3 ranges
     got = robot_frames(angles)
     for s in "rl":
         for bone in ("upper", "thigh", "shin"):
-            assert deg_between(got[f"{s}{bone}"], want[f"{s}{bone}"]) < 1e-3, (s, bone)
+            # 0.1 deg: the URDF's 0.1 mm offsets (e.g. r_el at z -0.0001)
+            assert deg_between(got[f"{s}{bone}"], want[f"{s}{bone}"]) < 0.1, (s, bone)
         assert np.allclose(got[f"{s}foot"], want[f"{s}foot"], atol=1e-6)
     assert deg_between(got["head"][:, 0], h) < 1e-3
 
@@ -153,7 +164,39 @@ def test_servo_humanoid_joints_axes_and_ranges():
     for name, axis in AXES.items():
         j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
         assert np.allclose(m.jnt_axis[j], axis), name
-        assert np.allclose(m.jnt_range[j], (-0.9 * math.pi, 0.9 * math.pi), atol=1e-5)
+        s = SMAP.by_joint(name)  # op3.toml limits = op3_kinematics_dynamics.cpp ranges
+        assert np.allclose(m.jnt_range[j], (s.min, s.max), atol=1e-5), name
+
+
+def test_the_model_zero_pose_is_the_op3s_arms_out_sideways():
+    """URDF: r_el at (0, -0.0904, 0) from r_sho_roll_link, so at sho_roll 0 the arm points
+    sideways; the map's hanging arm (abduction 0) is sho_roll -+pi/2."""
+    d = ROBOT.kinematics(ROBOT.model.qpos0)
+    def pos(b):
+        return d.xpos[mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_BODY, b)].copy()
+    for s, k in (("r", -1), ("l", 1)):
+        v = pos(f"{s}_el_link") - pos(f"{s}_sho_roll_link")
+        assert deg_between(v, (0, k, 0)) < 0.5
+    q = ROBOT.qpos_from_map(SMAP, SMAP.angles_from_channels(np.zeros(len(CHANNELS))))
+    d = ROBOT.kinematics(q)
+    for s in "rl":
+        v = pos(f"{s}_el_link") - pos(f"{s}_sho_roll_link")
+        assert deg_between(v, DOWN) < 0.5
+
+
+@pytest.mark.parametrize("joints", [
+    {"r_knee": 2.6}, {"r_ank_pitch": 2.6}, {"head_tilt": 1.5}, {"head_tilt": -1.5},
+    {"r_sho_roll": -1.5707, "r_el": 1.2}, {"l_sho_roll": 1.5707, "l_el": -1.2},
+    {"r_hip_yaw": 1.0, "l_hip_yaw": -1.0},
+])
+def test_real_contacts_are_checked(joints):
+    """Pairs that really touch on the robot are not excluded: head into chest, forearm
+    folded into the torso, toes of two inturned feet; ranges stop a backward knee."""
+    q = ROBOT.qpos(joints)
+    lo_hi = {n: ROBOT.model.jnt_range[mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_JOINT, n)]
+             for n in joints}
+    inside = all(lo <= a <= hi for (lo, hi), a in zip(lo_hi.values(), joints.values()))
+    assert (not inside) or ROBOT.penetrations(q, tolerance=0.0)
 
 
 def test_servo_humanoid_has_no_self_penetration_at_qpos0():
@@ -224,8 +267,12 @@ def test_humanoid_poses_retarget_to_matching_servo_directions():
         got = ROBOT.bone_directions(ROBOT.qpos_from_map(SMAP, angles))
         g = rt.geometry(q)
         src = {f"{s}{b}": getattr(g, b)[s] for s in "rl" for b in ("upper", "thigh", "shin")}
+        for s in "rl":  # arms: the human bone projected into the fitted arm plane
+            normal = rot_y(-channels[CHANNELS.index(f"{s}shoulder.pitch")]) @ (1.0, 0.0, 0.0)
+            u = src[f"{s}upper"] / np.linalg.norm(src[f"{s}upper"])
+            src[f"{s}upper"] = u - (u @ normal) * normal
         for bone, needs in CHAINS.items():
-            if set(needs) <= inside:  # where the OP3 ranges allow
+            if set(needs) <= inside and np.linalg.norm(src[bone]) > 0.2:  # OP3 ranges allow
                 assert deg_between(got[bone], src[bone]) < 3.0, bone
                 checked += 1
     assert checked > 300
@@ -239,12 +286,32 @@ def test_standing_pose_retargets_near_the_robot_zero_pose():
     c = dict(zip(CHANNELS, np.degrees(rt.channels_of(ch.standing_pose())), strict=True))
     for s in "rl":
         assert abs(c[f"{s}hip.pitch"]) < 15 and abs(c[f"{s}knee.flex"]) < 15
-        assert abs(c[f"{s}shoulder.pitch"]) < 20 and 0 < c[f"{s}shoulder.roll"] < 30
-        assert 10 < c[f"{s}elbow.flex"] < 40
+        assert abs(c[f"{s}shoulder.pitch"]) < 25 and 0 < c[f"{s}shoulder.roll"] < 13
+        assert abs(c[f"{s}elbow.flex"]) < 10  # the human's forward bend is not folded inward
+        assert abs(c[f"{s}ankle.roll"] + c[f"{s}hip.roll"]) < 1  # soles level
     assert abs(c["head.pan"]) < 5 and abs(c["head.tilt"]) < 15
     # mirror symmetric pose -> mirror symmetric channels
     for name in ("shoulder.pitch", "shoulder.roll", "elbow.flex", "hip.roll", "knee.flex"):
         assert c[f"r{name}"] == pytest.approx(c[f"l{name}"], abs=1.0)
+
+
+@needs_humanoid
+def test_standing_pose_ticks_hang_the_arms_and_keep_the_feet_flat():
+    """Issue 13 target: sho_roll ticks within 150 of hanging (1024 / 3072), ankle roll
+    within 3 deg of flat, and the pose free of self-contact on the servo model."""
+    character = pytest.importorskip("topoik_robot.character")
+    ch = character.Character()
+    angles = Retargeter(ch).servo_angles(SMAP, ch.standing_pose())
+    ticks = dict(zip(SMAP.joint_names, SMAP.to_ticks(angles), strict=True))
+    assert abs(ticks["r_sho_roll"] - 1024) < 150 and abs(ticks["l_sho_roll"] - 3072) < 150
+    deg = dict(zip(SMAP.joint_names, np.degrees(angles), strict=True))
+    assert abs(deg["r_ank_roll"]) < 3 and abs(deg["l_ank_roll"]) < 3
+    assert ROBOT.penetrations(ROBOT.qpos_from_map(SMAP, angles), tolerance=0.0) == []
+    d = ROBOT.kinematics(ROBOT.qpos_from_map(SMAP, angles))
+    for s in "rl":  # the sole is level in the robot's frame
+        R = d.xmat[mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_BODY,
+                                     f"{s}_ank_roll_link")].reshape(3, 3)
+        assert abs(math.degrees(math.asin(R[2, 1]))) < 3
 
 
 @needs_humanoid

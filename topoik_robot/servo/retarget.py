@@ -125,23 +125,20 @@ def solve_arm(upper: np.ndarray, fore: np.ndarray, side: str,
     the roll axis (``sign`` = -1 for the right arm; elbow > 0 bends toward the midline).
     Both bones therefore lie in one plane through the lateral axis, tilted forward by the
     pitch. A human arm has a degree of freedom more (a forearm swung forward is out of that
-    plane), so the pitch is the plane through the lateral axis that best fits both bones
-    (least squares, weighted by the robot's squared bone lengths, pitch within +-90 deg),
-    and roll and elbow are the bones' angles projected into it. A forearm swung forward
-    thus tilts the arm forward instead of folding it across the body. When the fit leaves
-    the pitch undefined (both bones straight sideways), ``prev_pitch`` (or 0) is kept.
+    plane), so the plane is the one through the lateral axis and the hand (the shoulder ->
+    hand direction with the robot's bone ``lengths``, pitch within +-90 deg), and roll and
+    elbow are the bones' angles projected into it. A forearm swung forward thus tilts the
+    arm forward, toward where the hand is, instead of folding it across the body. When the
+    hand is straight sideways the pitch is undefined and ``prev_pitch`` (or 0) is kept.
     """
     u = _unit(upper)
     f = _unit(fore)
     k = _side_sign(side)
-    w1, w2 = lengths[0] ** 2, lengths[1] ** 2
-    M = (w1 * np.outer(u[[0, 2]], u[[0, 2]]) + w2 * np.outer(f[[0, 2]], f[[0, 2]]))
-    evals, evecs = np.linalg.eigh(M)
-    if evals[1] - evals[0] < 1e-9 * (w1 + w2):
+    hand = lengths[0] * u + lengths[1] * f
+    if np.hypot(hand[0], hand[2]) < 1e-6 * (lengths[0] + lengths[1]):
         pitch = 0.0 if prev_pitch is None else float(prev_pitch)
     else:
-        ax, az = evecs[:, 0]  # roll axis (cos p, 0, sin p): the plane normal
-        pitch = float(np.arctan2(az, ax))
+        pitch = float(np.arctan2(hand[0], -hand[2]))  # Ry(-pitch) turns "down" toward it
         if pitch > 0.5 * np.pi + 1e-12:
             pitch -= np.pi
         elif pitch <= -0.5 * np.pi - 1e-12:
