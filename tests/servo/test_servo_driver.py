@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from topoik_robot._resources import data_path
 from topoik_robot.errors import ServoError
+from topoik_robot.servo.guard import PoseGuard
 from topoik_robot.servo import (
     DynamixelDriver,
     MockBus,
@@ -70,7 +71,7 @@ def test_full_play_of_a_synthesized_motion_ends_within_one_tick():
     motion = synthesized_motion(ch)
     rt = Retargeter(ch)
     angles = rt.servo_angles(SMAP, motion)
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     wall = time.perf_counter()
     with DynamixelDriver(SMAP, bus) as drv:
         report = drv.play(angles, fps=30.0)
@@ -86,8 +87,10 @@ def test_full_play_of_a_synthesized_motion_ends_within_one_tick():
     check_goals_within_limits(bus, SMAP)
     # every status the servos sent was error-free: EEPROM writes happened with torque off
     assert all(p.error == 0 for p in statuses(bus))
-    # streamed at 50 Hz in simulated time (3 s of motion), far faster in wall time
-    assert report.cycles >= 150 and 2.9 < report.duration < 6.0
+    # streamed at 50 Hz in simulated time (the map's 4 s safe start from the present pose,
+    # then 3 s of motion), far faster in wall time
+    assert report.approach_cycles == 200 and report.skipped == 0
+    assert report.cycles >= 350 and 6.9 < report.duration < 10.0
     assert wall < 10.0
     # per-servo velocity limits: consecutive goals never step more than v * dt
     for s in SMAP.servos:
@@ -97,7 +100,7 @@ def test_full_play_of_a_synthesized_motion_ends_within_one_tick():
 
 
 def test_connect_configures_position_mode_limits_and_speed():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     bus.servo(3).set("operating_mode", 1)  # velocity mode
     bus.servo(3).set("torque_enable", 1)  # torque on: EEPROM is locked until torque off
     drv = DynamixelDriver(SMAP, bus)
@@ -120,14 +123,14 @@ def test_connect_configures_position_mode_limits_and_speed():
 
 
 def test_enable_torque_holds_present_positions():
-    bus = MockBus.from_servo_map(SMAP, present={5: 3000, 6: 100})  # 100 is below the limit
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0, present={5: 3000, 6: 100})  # 100 is below the limit
     with DynamixelDriver(SMAP, bus):
         assert bus.servo(5).goal == 3000
         assert bus.servo(6).goal == SMAP.by_id(6).min_tick  # clamped into the map's limits
 
 
 def test_missing_servo_at_connect_is_named():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     bus.disconnect(7)
     bus.disconnect(12)
     with pytest.raises(ServoCommError) as info:
@@ -138,7 +141,7 @@ def test_missing_servo_at_connect_is_named():
 
 
 def test_wrong_model_number_is_named():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     bus.servo(5).set("model_number", 1060)
     with pytest.raises(ServoFaultError, match=r"servo 5 \(r_el\): model number 1060.*expected "
                                               r"1020 \(XM430-W350\)"):
@@ -146,7 +149,7 @@ def test_wrong_model_number_is_named():
 
 
 def test_play_needs_torque_and_checks_shapes():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     drv = DynamixelDriver(SMAP, bus)
     drv.connect()
     with pytest.raises(ServoError, match="torque is off"):
@@ -160,7 +163,7 @@ def test_play_needs_torque_and_checks_shapes():
 
 @pytest.mark.parametrize("exc", [KeyboardInterrupt, RuntimeError])
 def test_torque_off_on_ctrl_c_and_on_any_error(exc):
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     angles = np.zeros((60, 20))
     angles[:, 0] = np.linspace(0, 1, 60)
 
@@ -178,10 +181,10 @@ def test_torque_off_on_ctrl_c_and_on_any_error(exc):
 
 def test_protocol1_ax12a_play():
     smap = ServoMap.load(data_path("hardware", "ax12_arm_example.toml"))
-    bus = MockBus.from_servo_map(smap)
+    bus = MockBus.from_servo_map(smap, latency_ms=0)
     angles = np.zeros((30, len(smap)))
     angles[:, 0] = np.linspace(0.0, 1.0, 30)
-    angles[:, 2] = np.linspace(0.0, 3.0, 30)  # beyond the 2.6 rad limit: clamped
+    angles[:, 2] = np.linspace(0.0, 3.0, 30)  # beyond the 0.5 pi limit: clamped
     with DynamixelDriver(smap, bus) as drv:
         report = drv.play(angles, fps=30)
         status = drv.read_status()
@@ -208,8 +211,9 @@ _SESSION: dict = {}
 def _session():
     """One connected driver for the property tests (hypothesis runs many examples)."""
     if not _SESSION:
-        bus = MockBus.from_servo_map(SMAP)
-        drv = DynamixelDriver(SMAP, bus)
+        bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+        # these tests are about limits: random postures may self-collide
+        drv = DynamixelDriver(SMAP, bus, guard=PoseGuard(SMAP, allow_collisions=True))
         drv.connect()
         drv.configure()
         drv.enable_torque()

@@ -38,7 +38,7 @@ def torque_states(bus):
 
 @pytest.mark.parametrize("fault", ["drop", "corrupt"])
 def test_transient_reply_faults_are_retried(fault):
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     inject = {"drop": bus.drop_replies, "corrupt": bus.corrupt_replies}[fault]
     with DynamixelDriver(SMAP, bus, retries=3) as drv:
         report = drv.play(ramp(), fps=30, on_cycle=at_cycle(10, lambda: inject(4, 2)))
@@ -48,7 +48,7 @@ def test_transient_reply_faults_are_retried(fault):
 
 
 def test_corrupted_instruction_gets_crc_error_and_is_retried():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     drv = DynamixelDriver(SMAP, bus)
     drv.connect()
     bus.corrupt_instructions(1)  # the first torque-off write of configure()
@@ -60,7 +60,7 @@ def test_corrupted_instruction_gets_crc_error_and_is_retried():
 
 
 def test_dead_servo_after_retries_is_named_and_torque_goes_off():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     with pytest.raises(ServoCommError) as info:
         with DynamixelDriver(SMAP, bus, retries=3) as drv:
             drv.play(ramp(), fps=30, on_cycle=at_cycle(5, lambda: bus.drop_replies(11, 10**6)))
@@ -71,7 +71,7 @@ def test_dead_servo_after_retries_is_named_and_torque_goes_off():
 
 
 def test_servo_disappearing_mid_stream():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     with pytest.raises(ServoCommError) as info:
         with DynamixelDriver(SMAP, bus) as drv:
             bus.disconnect(9, at=bus.now() + 0.5)
@@ -84,7 +84,7 @@ def test_servo_disappearing_mid_stream():
 
 
 def test_hardware_error_mid_stream_stops_with_the_servo_named():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     with pytest.raises(ServoFaultError) as info:
         with DynamixelDriver(SMAP, bus, status_every=5) as drv:
             drv.play(ramp(), fps=30, on_cycle=at_cycle(7, lambda: bus.set_hardware_error(13, 0x20)))
@@ -94,7 +94,7 @@ def test_hardware_error_mid_stream_stops_with_the_servo_named():
 
 
 def test_overheating_stops_playback():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     with pytest.raises(ServoFaultError, match=r"servo 19 \(head_pan\): temperature 75 C exceeds"):
         with DynamixelDriver(SMAP, bus, status_every=3) as drv:
             drv.play(ramp(), fps=30, on_cycle=at_cycle(2, lambda: bus.set_temperature(19, 75)))
@@ -102,7 +102,7 @@ def test_overheating_stops_playback():
 
 
 def test_hardware_error_before_start_refuses_to_enable_torque():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     bus.set_hardware_error(2, 0x04)
     with pytest.raises(ServoFaultError, match=r"servo 2 \(l_sho_pitch\).*overheating"):
         with DynamixelDriver(SMAP, bus):
@@ -111,7 +111,7 @@ def test_hardware_error_before_start_refuses_to_enable_torque():
 
 
 def test_torque_on_refused_by_a_shut_down_servo():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     drv = DynamixelDriver(SMAP, bus)
     drv.connect()
     drv.configure()
@@ -124,7 +124,7 @@ def test_torque_on_refused_by_a_shut_down_servo():
 
 
 def test_persistent_corruption_is_bounded():
-    bus = MockBus.from_servo_map(SMAP)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     drv = DynamixelDriver(SMAP, bus, retries=2)
     bus.corrupt_replies(1, 10**6)
     with pytest.raises(ServoCommError, match=r"servo 1 \(r_sho_pitch\)") as info:

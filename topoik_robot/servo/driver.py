@@ -53,7 +53,8 @@ from .trajectory import approach_path, limit_step, resample
 COMM_SUCCESS = 0
 COMM_RX_CORRUPT = -3002  # dynamixel_sdk.robotis_def: a reply arrived with a bad CRC
 MAX_RATE_HZ = 1000.0
-CRC_ERROR_RATE_LIMIT = 0.001  # corrupted replies per transaction that fail a run
+CRC_ERROR_RATE_LIMIT = 0.001  # corrupted replies per transaction that fail a run...
+CRC_ERRORS_TOLERATED = 5  # ...beyond a few (a single glitch is retried and forgotten)
 SDK_LATENCY_MS = 16.0  # dynamixel_sdk port_handler.LATENCY_TIMER, the FTDI default
 NOISE_HINT = ("electrical noise or a wiring problem: check the cable and its connectors, "
               "the bus power supply and the ground")
@@ -914,7 +915,8 @@ class DynamixelDriver:
         report.final_goal = final_goals
         report.final_present = dict(pos)
         self.log(report.summary())
-        if report.transactions and report.crc_errors > CRC_ERROR_RATE_LIMIT * report.transactions:
+        if report.crc_errors > max(CRC_ERRORS_TOLERATED,
+                                   CRC_ERROR_RATE_LIMIT * report.transactions):
             exc = ServoCommError(f"{report.crc_errors} of {report.transactions} transactions "
                                  f"had corrupted packets (CRC errors): {NOISE_HINT}")
             exc.critical = False  # the motion completed; torque goes off as usual
