@@ -7,6 +7,7 @@ The main CLI calls :func:`add_subcommands` with its sub-parsers; every leaf pars
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -14,33 +15,57 @@ import numpy as np
 
 from ..errors import TopoIKError
 from .errors import ServoError
+from .guard import DEFAULT_COLLISION_TOLERANCE
 
 DEFAULT_FPS = 30.0
 MOCK_PORT = "mock"
+MOCK_LATENCY_MS = 16.0  # the FTDI latency timer's default
+
+
+def _port_args(p: argparse.ArgumentParser, mock_faults: bool = False) -> None:
+    p.add_argument("--robot", default=None,
+                   help="servo map TOML (default: the packaged hardware/op3.toml)")
+    p.add_argument("--port", default="/dev/ttyUSB0",
+                   help="serial device, or 'mock' for a dry run (default /dev/ttyUSB0)")
+    p.add_argument("--offsets", default=None, metavar="OFFSET.yaml",
+                   help="ROBOTIS offset.yaml (op3_tuning_module) to calibrate the map with")
+    p.add_argument("--retries", type=int, default=3, help="attempts per transaction (>= 1)")
+    p.add_argument("--latency-ms", type=float, default=None,
+                   help="USB latency timer used for packet timeouts (SDK default 16)")
+    p.add_argument("--mock-latency-ms", type=float, default=MOCK_LATENCY_MS,
+                   help=f"with --port mock: emulated USB latency (default {MOCK_LATENCY_MS:g} "
+                        "ms, the FTDI default)")
+    if mock_faults:
+        p.add_argument("--mock-fault", action="append", default=[], metavar="SPEC",
+                       help="with --port mock: inject a fault, seconds after streaming "
+                            "starts: reboot:ID@T, block:ID@T, unplug@T, crc:P (repeatable)")
 
 
 def add_subcommands(subparsers) -> None:
-    """Add the ``servo`` command (``play``, ``scan``) to an argparse sub-parsers object."""
+    """Add the ``servo`` command (``play``, ``scan``, ``read``, ``reboot``)."""
     servo = subparsers.add_parser(
         "servo", help="drive a Dynamixel servo humanoid (optional hardware path)",
-        description="Play synthesized motions on a ROBOTIS Dynamixel servo humanoid, or scan "
-                    "a bus. '--port mock' runs against the built-in bus emulator.")
-    sub = servo.add_subparsers(dest="servo_command", metavar="{play,scan}")
+        description="Play synthesized motions on a ROBOTIS Dynamixel servo humanoid, read "
+                    "its pose, reboot a servo, or scan a bus. '--port mock' runs against "
+                    "the built-in bus emulator.")
+    sub = servo.add_subparsers(dest="servo_command", metavar="{play,scan,read,reboot}")
     sub.required = True
 
     play = sub.add_parser(
         "play", help="retarget a motion and stream it to the servos",
         description="Retarget MOTION.npz (key 'qpos' of shape (T, nq) of the project "
-                    "humanoid, optional 'fps'), or the motion a SCENARIO.toml synthesizes, "
-                    "to the servo map's joints, check the servo "
-                    "poses for self-penetration, then stream them with per-servo velocity "
-                    "limits. Torque is turned off at the end, on Ctrl-C and on any error.")
-    play.add_argument("motion", help="MOTION.npz (key 'qpos'), or a SCENARIO.toml to synthesize "
-                      "with the topology-aware solver first")
-    play.add_argument("--robot", default=None,
-                      help="servo map TOML (default: the packaged hardware/op3.toml)")
-    play.add_argument("--port", default="/dev/ttyUSB0",
-                      help="serial device, or 'mock' for a dry run (default /dev/ttyUSB0)")
+                    "humanoid, optional 'fps'), or the motion a SCENARIO.toml (or packaged "
+                    "scenario name: basic, ladder, chair_setup1, chair_setup2) synthesizes, "
+                    "to the servo map's joints. Every pose that will be sent is checked "
+                    "(limits, speed, self-penetration on the servo model) before torque "
+                    "goes on. The robot then moves slowly from its present pose to the "
+                    "first frame (the map's approach_s, 4 s for the OP3) and streams with "
+                    "per-servo velocity limits. Torque is turned off at the end, on Ctrl-C "
+                    "and on critical faults; after a non-critical fault under the map's "
+                    "'hold' policy the servos hold their pose.")
+    play.add_argument("motion", help="MOTION.npz (key 'qpos'), a SCENARIO.toml, or a packaged "
+                      "scenario name")
+    _port_args(play, mock_faults=True)
     play.add_argument("--humanoid", default=None,
                       help="MJCF of the source humanoid (default: packaged models/humanoid.xml)")
     play.add_argument("--fps", type=float, default=None,
@@ -48,17 +73,37 @@ def add_subcommands(subparsers) -> None:
                            f"{DEFAULT_FPS:g})")
     play.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
     play.add_argument("--rate", type=float, default=None,
-                      help="control rate in Hz (default: the map's rate_hz)")
-    play.add_argument("--retries", type=int, default=3, help="attempts per transaction")
-    play.add_argument("--latency-ms", type=float, default=None,
-                      help="USB latency timer used for packet timeouts (SDK default 16)")
-    play.add_argument("--collision-tolerance", type=float, default=0.01,
-                      help="self-penetration depth (m) that stops playback (default 0.01)")
+                      help="control rate in Hz (default: the map's rate_hz; at most 1000 and "
+                           "what the bus can sustain)")
+    play.add_argument("--collision-tolerance", type=float, default=DEFAULT_COLLISION_TOLERANCE,
+                      help=f"self-penetration depth (m) that stops playback (default "
+                           f"{DEFAULT_COLLISION_TOLERANCE:g})")
     play.add_argument("--allow-collisions", action="store_true",
                       help="play even if servo poses self-penetrate")
+    play.add_argument("--export", default=None, metavar="TICKS.csv",
+                      help="write one row per control cycle: time and every servo's goal "
+                           "tick, columns named by joint (mock and real ports)")
+    play.add_argument("--yes", "-y", action="store_true",
+                      help="do not ask before torque on (never asked when stdin is not a "
+                           "terminal, nor with --port mock)")
     play.add_argument("--realtime", action="store_true",
                       help="with --port mock: pace the dry run in wall-clock time")
     play.set_defaults(func=cmd_play)
+
+    read = sub.add_parser(
+        "read", help="torque off, then print the present pose",
+        description="Turn torque off on every servo of the map (the robot goes limp: hold "
+                    "it), then print each joint's present angle and tick, for calibration.")
+    _port_args(read)
+    read.set_defaults(func=cmd_read)
+
+    reboot = sub.add_parser(
+        "reboot", help="reboot a servo to clear its hardware error",
+        description="Send the Protocol 2.0 REBOOT instruction to one servo (its torque "
+                    "comes back off), then report its hardware error status.")
+    reboot.add_argument("id", type=int, help="servo id")
+    _port_args(reboot)
+    reboot.set_defaults(func=cmd_reboot)
 
     scan = sub.add_parser(
         "scan", help="list the servos answering on a bus",
@@ -86,14 +131,22 @@ def _err(msg: str) -> None:
     print(f"error: {msg}", file=sys.stderr)
 
 
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def load_motion(path: str | Path, fps: float | None = None) -> tuple[np.ndarray, float]:
-    """(qpos (T, nq), fps) from a MOTION.npz, or from a SCENARIO.toml: the scenario is run
-    with the topology-aware solver and its synthesized motion is played."""
+    """(qpos (T, nq), fps) from a MOTION.npz, or from a SCENARIO.toml (or a packaged
+    scenario name): the scenario is run with the topology-aware solver and its synthesized
+    motion is played. A damaged or non-finite file is a :class:`ServoError` naming it (and
+    the first bad frame)."""
     p = Path(path)
-    if p.suffix.lower() == ".toml":
+    if p.suffix.lower() == ".toml" or (p.suffix == "" and not p.parent.parts
+                                        and not p.exists()):
         return _scenario_motion(p, fps)
     if p.suffix.lower() != ".npz":
-        raise ServoError(f"{p}: expected a MOTION.npz (key 'qpos') or a SCENARIO.toml")
+        raise ServoError(f"{p}: expected a MOTION.npz (key 'qpos'), a SCENARIO.toml or a "
+                         f"packaged scenario name")
     if not p.is_file():
         raise ServoError(f"motion file not found: {p}")
     try:
@@ -101,11 +154,18 @@ def load_motion(path: str | Path, fps: float | None = None) -> tuple[np.ndarray,
             if "qpos" not in z:
                 raise ServoError(f"{p}: no 'qpos' array (keys: {', '.join(z.files) or 'none'})")
             qpos = np.asarray(z["qpos"], dtype=float)
-            file_fps = float(np.asarray(z["fps"]).reshape(())) if "fps" in z else None
-    except (OSError, ValueError) as exc:
-        raise ServoError(f"{p}: cannot read motion: {exc}") from exc
+            file_fps = float(np.asarray(z["fps"], dtype=float).reshape(())) if "fps" in z else None
+    except ServoError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - BadZipFile, zlib.error, EOFError, ValueError...
+        raise ServoError(f"{p}: not a readable motion .npz (damaged or truncated?): "
+                         f"{type(exc).__name__}: {_one_line(exc)}") from None
     if qpos.ndim != 2 or qpos.shape[0] == 0:
         raise ServoError(f"{p}: 'qpos' must have shape (T, nq), got {qpos.shape}")
+    bad = np.flatnonzero(~np.all(np.isfinite(qpos), axis=1))
+    if bad.size:
+        raise ServoError(f"{p}: frame {int(bad[0])} of 'qpos' has non-finite values "
+                         f"({bad.size} bad frame(s))")
     rate = fps if fps is not None else (file_fps if file_fps is not None else DEFAULT_FPS)
     if not (np.isfinite(rate) and rate > 0):
         raise ServoError(f"{p}: fps must be positive, got {rate}")
@@ -114,10 +174,10 @@ def load_motion(path: str | Path, fps: float | None = None) -> tuple[np.ndarray,
 
 def _scenario_motion(path: Path, fps: float | None) -> tuple[np.ndarray, float]:
     from ..errors import TopoIKError
-    from ..scenario import load_scenario, run_scenario
+    from ..scenario import load_scenario, resolve_scenario_path, run_scenario
 
     try:
-        scenario = load_scenario(path)
+        scenario = load_scenario(resolve_scenario_path(path))
         run = run_scenario(scenario, methods=("topology",))
     except TopoIKError as exc:
         raise ServoError(f"{path}: cannot run the scenario: {exc}") from exc
@@ -156,60 +216,196 @@ def _parse_ids(text: str) -> list[int]:
     return ids
 
 
-# ---------------------------------------------------------------------- commands
-def cmd_play(args: argparse.Namespace) -> int:
-    from .driver import DynamixelDriver
-    from .mock_bus import MockBus, wall_clock
-    from .retarget import Retargeter
-    from .robot_model import ServoHumanoid
-    from .servo_map import ServoMap
+def _load_map(args: argparse.Namespace):
+    from .servo_map import ServoMap, load_robotis_offsets
 
+    smap = ServoMap.load(args.robot)
+    if getattr(args, "offsets", None):
+        smap = smap.with_calibration(load_robotis_offsets(args.offsets))
+    return smap
+
+
+def _make_port(args: argparse.Namespace, smap) -> object:
+    """The bus emulator for ``--port mock`` (latency, faults), else the device path."""
+    if args.port != MOCK_PORT:
+        from .driver import latency_advice, latency_timer_of
+
+        hint = latency_advice(args.port, latency_timer_of(args.port))
+        if hint:
+            print(f"note: {hint}")
+        return args.port
+    from .mock_bus import MockBus, wall_clock
+
+    if not (np.isfinite(args.mock_latency_ms) and args.mock_latency_ms >= 0):
+        raise ServoError(f"--mock-latency-ms must be >= 0, got {args.mock_latency_ms}")
+    bus = MockBus.from_servo_map(smap, clock=wall_clock if getattr(args, "realtime", False)
+                                 else None, latency_ms=args.mock_latency_ms)
+    for spec in getattr(args, "mock_fault", []):
+        MockBus.parse_fault(spec)  # a bad spec fails before anything happens
+    return bus
+
+
+def _check_writable(path: str | Path) -> Path:
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise ServoError(f"--export {p}: is a directory")
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise ServoError(f"--export {p}: cannot write into {folder}")
+    return p
+
+
+def ticks_csv(smap, record: list[tuple[float, dict[int, int]]]) -> str:
+    """One row per sent cycle: time (s, from the first) and every servo's goal tick."""
+    lines = ["time_s," + ",".join(smap.joint_names)]
+    t0 = record[0][0] if record else 0.0
+    last: dict[int, int] = {}
+    for t, goals in record:
+        last.update(goals)
+        lines.append(f"{t - t0:.4f}," + ",".join(str(last.get(i, "")) for i in smap.ids))
+    return "\n".join(lines) + "\n"
+
+
+def _confirm(args: argparse.Namespace, question: str) -> bool:
+    if args.yes or args.port == MOCK_PORT or not sys.stdin.isatty():
+        return True
     try:
-        smap = ServoMap.load(args.robot)
+        return input(f"{question} [y/N] ").strip().lower() in ("y", "yes")
+    except EOFError:
+        return False
+
+
+def _servo_angles(smap, qpos: np.ndarray, humanoid: str | None) -> np.ndarray:
+    from .retarget import Retargeter
+
+    retargeter = Retargeter(_source(humanoid))
+    if qpos.shape[1] != retargeter.nq:
+        raise ServoError(f"qpos has {qpos.shape[1]} columns, the humanoid has nq = "
+                         f"{retargeter.nq}")
+    return retargeter.servo_angles(smap, qpos)
+
+
+def cmd_play(args: argparse.Namespace) -> int:
+    from .._atomic import atomic_write_text
+    from .driver import DynamixelDriver
+    from .guard import PoseGuard
+
+    drv = None
+    try:
+        smap = _load_map(args)
         if not (np.isfinite(args.speed) and args.speed > 0):
             raise ServoError(f"--speed must be positive, got {args.speed}")
+        if args.rate is not None and not (np.isfinite(args.rate) and 0 < args.rate <= 1000):
+            raise ServoError(f"--rate must be in (0, 1000] Hz, got {args.rate:g}")
+        export = _check_writable(args.export) if args.export else None
         qpos, fps = load_motion(args.motion, args.fps)
-        retargeter = Retargeter(_source(args.humanoid))
-        if qpos.shape[1] != retargeter.nq:
-            raise ServoError(f"{args.motion}: qpos has {qpos.shape[1]} columns, the humanoid "
-                             f"has nq = {retargeter.nq}")
-        raw = smap.angles_from_channels(retargeter.motion_channels(qpos))
-        angles = smap.clamp(raw)
-        clamped = int(np.count_nonzero(angles != raw))
+        try:
+            angles = _servo_angles(smap, qpos, args.humanoid)
+        except ServoError as exc:
+            raise ServoError(f"{args.motion}: {exc}") from None
         print(f"{args.motion}: {qpos.shape[0]} frames at {fps:g} fps -> {len(smap)} servos of "
-              f"{smap.name}; {clamped} angle(s) clamped to the map's limits")
-        if smap.model_path is not None:
-            robot = ServoHumanoid(smap.model_path)
-            bad = []
-            for i, a in enumerate(angles):
-                pens = robot.penetrations(robot.qpos_from_map(smap, a), args.collision_tolerance)
-                if pens:
-                    bad.append((i, pens))
-            if bad:
-                i, pens = bad[0]
-                worst = max(pens, key=lambda c: c.depth)
-                msg = (f"{len(bad)} of {len(angles)} servo poses self-penetrate by more than "
-                       f"{args.collision_tolerance:g} m (first: frame {i}, {worst.geom1} / "
-                       f"{worst.geom2} by {worst.depth * 1000:.0f} mm)")
-                if not args.allow_collisions:
-                    raise ServoError(msg + "; refusing to play (use --allow-collisions)")
-                print(f"warning: {msg}", file=sys.stderr)
+              f"{smap.name}")
+        guard = PoseGuard(smap, tolerance=args.collision_tolerance,
+                          allow_collisions=args.allow_collisions)
+        if args.allow_collisions:
+            print("warning: --allow-collisions: self-penetration is not checked",
+                  file=sys.stderr)
+        port = _make_port(args, smap)
         if args.port == MOCK_PORT:
-            bus = MockBus.from_servo_map(smap, clock=wall_clock if args.realtime else None)
-            port: object = bus
-            print("dry run against the Dynamixel bus emulator")
-        else:
-            port = args.port
-        with DynamixelDriver(smap, port, retries=args.retries,
-                             latency_timer_ms=args.latency_ms, log=print) as drv:
-            drv.play(angles, fps * args.speed, rate_hz=args.rate)
+            print(f"dry run against the Dynamixel bus emulator, emulating {port.latency_ms:g} "
+                  f"ms of USB latency (the FTDI default is 16 ms; --mock-latency-ms changes it)")
+        drv = DynamixelDriver(smap, port, retries=args.retries,
+                              latency_timer_ms=args.latency_ms, log=print, guard=guard)
+        if export is not None:
+            drv.record = []
+        drv.connect()
+        drv.configure()
+        plan = drv.plan(angles, fps * args.speed, rate_hz=args.rate)
+        print(f"checked {len(plan.samples)} poses (limits, self-penetration); safe start: "
+              f"{plan.approach / plan.rate_hz:.1f} s from the present pose to the first frame")
+        if not _confirm(args, f"Torque on {len(smap)} servos and move {smap.name}?"):
+            print("cancelled: torque stays off")
+            return 1
+        drv.enable_torque()
+        if export is not None:
+            drv.record = []  # one row per stream cycle from here on
+        if args.port == MOCK_PORT:
+            for spec in args.mock_fault:
+                port.inject(spec, offset=port.now())
+        drv.stream(plan)
         return 0
     except KeyboardInterrupt:
         print("interrupted: torque off", file=sys.stderr)
         return 130
-    except (TopoIKError, ServoError) as exc:
-        _err(str(exc))
+    except TopoIKError as exc:
+        _err(_one_line(exc))
         return 1
+    finally:
+        if drv is not None:
+            drv.close()
+            if args.export and drv.record:
+                atomic_write_text(args.export, ticks_csv(drv.map, drv.record))
+                print(f"wrote {len(drv.record)} cycles to {args.export}")
+
+
+def cmd_read(args: argparse.Namespace) -> int:
+    from .driver import DynamixelDriver
+
+    drv = None
+    try:
+        smap = _load_map(args)
+        port = _make_port(args, smap)
+        drv = DynamixelDriver(smap, port, retries=args.retries,
+                              latency_timer_ms=args.latency_ms)
+        drv.connect()
+        failed = drv.disable_torque()
+        if failed:
+            raise ServoError("torque off not confirmed by "
+                             + ", ".join(smap.by_id(i).label for i in failed))
+        ticks = drv.read_ticks()
+        print(f"torque off; present pose of {smap.name}:")
+        print(f"{'id':>3}  {'joint':<12} {'ticks':>5}  {'angle':>8}")
+        for s in smap.servos:
+            a = s.ticks_to_angle(ticks[s.id])
+            print(f"{s.id:3d}  {s.joint:<12} {ticks[s.id]:5d}  {np.degrees(a):7.1f}d")
+        return 0
+    except KeyboardInterrupt:
+        return 130
+    except TopoIKError as exc:
+        _err(_one_line(exc))
+        return 1
+    finally:
+        if drv is not None:
+            drv.close()
+
+
+def cmd_reboot(args: argparse.Namespace) -> int:
+    from .control_table import describe_hardware_error
+    from .driver import DynamixelDriver
+
+    drv = None
+    try:
+        smap = _load_map(args)
+        spec = smap.by_id(args.id)
+        port = _make_port(args, smap)
+        drv = DynamixelDriver(smap, port, retries=args.retries,
+                              latency_timer_ms=args.latency_ms)
+        drv.open()
+        drv.power_on()
+        bits = drv.reboot(spec.id)
+        if bits:
+            raise ServoError(f"{spec.label} rebooted, but still reports "
+                             f"{describe_hardware_error(bits)}")
+        print(f"{spec.label} rebooted: hardware error cleared, torque off")
+        return 0
+    except KeyboardInterrupt:
+        return 130
+    except TopoIKError as exc:
+        _err(_one_line(exc))
+        return 1
+    finally:
+        if drv is not None:
+            drv.close()
 
 
 def cmd_scan(args: argparse.Namespace) -> int:
@@ -229,6 +425,8 @@ def cmd_scan(args: argparse.Namespace) -> int:
         ids = _parse_ids(args.ids) if args.ids else None
         if args.port == MOCK_PORT:
             port: object = MockBus.from_servo_map(smap)
+            if smap.power is not None:  # the emulated board powers the servos first
+                port.power_mem[smap.power.address] = smap.power.value
             print(f"scanning the bus emulator holding {smap.name}")
         else:
             port = args.port
@@ -238,6 +436,9 @@ def cmd_scan(args: argparse.Namespace) -> int:
             fw = "" if f.firmware is None else f", firmware {f.firmware}"
             print(f"id {f.id:3d}: {f.model_name} (model {f.model_number}{fw}) at {f.baudrate} baud")
         print(f"{len(found)} servo(s) found")
+        if not found and smap is not None and smap.power is not None and args.port != MOCK_PORT:
+            print(f"note: the servos of {smap.name} get power from id {smap.power.id}; "
+                  f"'topoik servo read' powers them", file=sys.stderr)
         if smap is None or not args.robot:
             return 0 if found else 1
         by_id = {f.id: f for f in found}
@@ -259,5 +460,5 @@ def cmd_scan(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         return 130
     except (TopoIKError, ServoError) as exc:
-        _err(str(exc))
+        _err(_one_line(exc))
         return 1

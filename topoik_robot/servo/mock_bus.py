@@ -838,30 +838,39 @@ class MockBus:
     _FAULT = re.compile(r"^(?:(reboot|block):(\d+)@([0-9.]+)|(unplug)@([0-9.]+)|"
                         r"(crc):([0-9.]+))$")
 
+    @classmethod
+    def parse_fault(cls, spec: str) -> tuple[str, int | None, float]:
+        """(kind, servo id or None, time or probability) of a command-line fault spec."""
+        m = cls._FAULT.match(spec.strip())
+        bad = MockBusError(f"bad mock fault {spec!r}: use reboot:ID@T, block:ID@T, unplug@T "
+                           f"or crc:P (T in seconds, P in [0, 1])")
+        if m is None:
+            raise bad
+        try:
+            if m.group(1):
+                return m.group(1), int(m.group(2)), float(m.group(3))
+            if m.group(4):
+                return "unplug", None, float(m.group(5))
+            p = float(m.group(7))
+        except ValueError:
+            raise bad from None
+        if not 0.0 <= p <= 1.0:
+            raise bad
+        return "crc", None, p
+
     def inject(self, spec: str, offset: float = 0.0) -> None:
         """A fault from a command-line spec; times are seconds after ``offset``.
 
         ``reboot:ID@T`` the servo reboots, ``block:ID@T`` its joint jams, ``unplug@T`` the
         adapter goes away, ``crc:P`` each status packet is corrupted with probability P.
         """
-        m = self._FAULT.match(spec.strip())
-        if m is None:
-            raise MockBusError(f"bad mock fault {spec!r}: use reboot:ID@T, block:ID@T, "
-                               f"unplug@T or crc:P (T in seconds, P in [0, 1])")
-        try:
-            if m.group(1):
-                t = offset + float(m.group(3))
-                sid = int(m.group(2))
-                (self.reboot_servo if m.group(1) == "reboot" else self.block)(sid, at=t)
-            elif m.group(4):
-                self.unplug(at=offset + float(m.group(5)))
-            else:
-                p = float(m.group(7))
-                if not 0.0 <= p <= 1.0:
-                    raise ValueError(p)
-                self.crc_rate = p
-        except ValueError:
-            raise MockBusError(f"bad mock fault {spec!r}: a number is out of range") from None
+        kind, sid, value = self.parse_fault(spec)
+        if kind == "crc":
+            self.crc_rate = value
+        elif kind == "unplug":
+            self.unplug(at=offset + value)
+        else:
+            (self.reboot_servo if kind == "reboot" else self.block)(sid, at=offset + value)
 
     # ------------------------------------------------------------------ views
     def positions(self) -> dict[int, int]:

@@ -23,6 +23,8 @@ A servo map is a TOML file (see ``hardware/op3.toml``)::
     max = 2.827433
     velocity_limit = 4.0                # rad/s
     tracking_error = 0.3                # rad; optional, default [robot] tracking_error
+    calibration = 0.0                   # rad; optional: servo angle = joint angle + this
+                                        # (ROBOTIS offset.yaml; see load_robotis_offsets)
 
     [power]                             # optional: a board that powers the servos
     id = 200                            # (the OP3's OpenCR), written before anything else
@@ -44,7 +46,7 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -63,7 +65,7 @@ SUPPORTED_BAUDRATES = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000
 _ROBOT_KEYS = {"name", "protocol", "baudrate", "model", "rate_hz", "temperature_limit",
                "return_delay_us", "tracking_error", "approach_s"}
 _SERVO_KEYS = {"id", "model", "joint", "source", "feeds", "sign", "offset", "min", "max",
-               "velocity_limit", "tracking_error"}
+               "velocity_limit", "tracking_error", "calibration"}
 _POWER_KEYS = {"id", "address", "value", "wait_s"}
 FAULT_KINDS = ("late_reply", "tracking")
 FAULT_ACTIONS = ("hold", "torque_off")
@@ -87,6 +89,7 @@ class ServoSpec:
     max: float
     velocity_limit: float
     tracking_error: float = DEFAULT_TRACKING_ERROR  # rad
+    calibration: float = 0.0  # rad: servo angle = joint angle + calibration
 
     @property
     def label(self) -> str:
@@ -95,11 +98,12 @@ class ServoSpec:
     @property
     def min_tick(self) -> int:
         """Lowest tick inside the angle limits."""
-        return max(self.model.min_tick, math.ceil(self.model.angle_to_ticks_float(self.min) - 1e-9))
+        lo = self.model.angle_to_ticks_float(self.min + self.calibration)
+        return max(self.model.min_tick, math.ceil(lo - 1e-9))
 
     @property
     def max_tick(self) -> int:
-        top = math.floor(self.model.angle_to_ticks_float(self.max) + 1e-9)
+        top = math.floor(self.model.angle_to_ticks_float(self.max + self.calibration) + 1e-9)
         return min(self.model.max_tick, top)
 
     def clamp(self, angle: float) -> float:
@@ -107,11 +111,12 @@ class ServoSpec:
 
     def angle_to_ticks(self, angle: float) -> int:
         """Joint angle -> goal ticks, always inside the map's limits."""
-        t = self.model.angle_to_ticks(self.clamp(angle))
+        t = self.model.angle_to_ticks(self.clamp(angle) + self.calibration)
         return min(max(t, self.min_tick), self.max_tick)
 
     def ticks_to_angle(self, ticks: float) -> float:
-        return self.model.ticks_to_angle(ticks)
+        """Ticks -> joint angle (the calibration removed)."""
+        return self.model.ticks_to_angle(ticks) - self.calibration
 
     def clamp_ticks(self, ticks: int) -> int:
         return min(max(int(ticks), self.min_tick), self.max_tick)
@@ -369,6 +374,20 @@ class ServoMap:
         t = list(ticks)
         return np.array([s.ticks_to_angle(x) for s, x in zip(self.servos, t, strict=True)])
 
+    def with_calibration(self, offsets: Mapping[str, float]) -> ServoMap:
+        """A copy with per-joint calibration offsets (rad) added, e.g. ROBOTIS offset.yaml."""
+        unknown = sorted(set(offsets) - set(self._by_joint))
+        if unknown:
+            raise ServoMapError(f"calibration for joint(s) the map does not drive: "
+                                f"{_names(unknown)}")
+        specs = [replace(s, calibration=s.calibration + float(offsets.get(s.joint, 0.0)))
+                 for s in self.servos]
+        return ServoMap(specs, name=self.name, protocol=self.protocol, baudrate=self.baudrate,
+                        rate_hz=self.rate_hz, temperature_limit=self.temperature_limit,
+                        model_path=self.model_path, path=self.path,
+                        return_delay_us=self.return_delay_us, approach_s=self.approach_s,
+                        power=self.power, faults=self.faults)
+
     def angles_by_joint(self, angles: np.ndarray) -> dict[str, float]:
         return {s.joint: float(a) for s, a in zip(self.servos, angles, strict=True)}
 
@@ -524,6 +543,49 @@ def _parse_servo(raw: object, i: int, where: str, protocol: float,
     tracking = _number(raw.get("tracking_error", tracking_default), "tracking_error", w)
     if not 0.0 < tracking <= math.pi:
         raise ServoMapError(f"{w}: tracking_error must be in (0, pi] rad, got {tracking}")
+    calibration = _number(raw.get("calibration", 0.0), "calibration", w)
+    if abs(calibration) > 0.5:
+        raise ServoMapError(f"{w}: calibration {calibration} rad is more than 0.5 rad: "
+                            f"that is an assembly error, not a calibration")
     return ServoSpec(id=sid, model=model, joint=joint, source=source, feeds=tuple(feeds),
                      sign=sign, offset=offset, min=lo, max=hi, velocity_limit=vel,
-                     tracking_error=tracking)
+                     tracking_error=tracking, calibration=calibration)
+
+
+def load_robotis_offsets(path: str | Path) -> dict[str, float]:
+    """Joint -> offset (rad) from a ROBOTIS ``offset.yaml`` (op3_tuning_module/data).
+
+    The file is one mapping ``offset:`` of ``joint: radians`` lines; ROBOTIS's controller
+    sends joint angle + offset to the servo, which is this map's ``calibration``. Only that
+    flat layout is read (no YAML library needed); anything else is a :class:`ServoMapError`
+    naming the file and line.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ServoMapError(f"cannot read offsets {p}: {exc}") from exc
+    out: dict[str, float] = {}
+    seen_header = False
+    for n, line in enumerate(text.splitlines(), start=1):
+        body = line.split("#", 1)[0].rstrip()
+        if not body.strip():
+            continue
+        if not seen_header:
+            if body.strip() != "offset:":
+                raise ServoMapError(f"{p}:{n}: expected 'offset:' (a ROBOTIS offset.yaml)")
+            seen_header = True
+            continue
+        key, sep, value = body.strip().partition(":")
+        if not sep or not body.startswith((" ", "\t")) or not key:
+            raise ServoMapError(f"{p}:{n}: expected an indented 'joint: radians' line")
+        try:
+            v = float(value)
+        except ValueError:
+            raise ServoMapError(f"{p}:{n}: {key}: {value.strip()!r} is not a number") from None
+        if not math.isfinite(v):
+            raise ServoMapError(f"{p}:{n}: {key}: offset must be finite")
+        out[key.strip()] = v
+    if not seen_header:
+        raise ServoMapError(f"{p}: empty: expected 'offset:' and joint lines")
+    return out
