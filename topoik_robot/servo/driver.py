@@ -136,6 +136,7 @@ def _guarded(method):
             return method(self, *args, **kwargs)
         except OSError as exc:  # serial.SerialException too: the port itself failed
             self.emergency_stop()
+            self.port_lost = True
             raise ServoCommError(f"lost the servo port {self.port} ({exc}); is the adapter "
                                  f"unplugged? {self._torque_off_note()}") from None
         except BaseException as exc:
@@ -240,6 +241,7 @@ class DynamixelDriver:
         self._last_goal: dict[int, int] = {}
         self.guard = guard if guard is not None else PoseGuard(servo_map)
         self.holding = False  # a non-critical fault left torque on, holding the pose
+        self.port_lost = False  # the port failed (unplugged): nothing more can be sent
         self.crc_errors = 0
         self.transactions = 0
         self.record: list[tuple[float, dict[int, int]]] | None = None  # (time, goals) sent
@@ -288,7 +290,7 @@ class DynamixelDriver:
     def close(self) -> None:
         """Torque off (if it may be on; not while holding after a fault) and close the port."""
         try:
-            if self.is_open and not self.holding:
+            if self.is_open and not self.holding and not self.port_lost:
                 self.disable_torque()
             elif self.holding:
                 self.log("torque stays on, holding the pose (fault policy 'hold'); "
