@@ -79,7 +79,10 @@ def add_subcommands(subparsers) -> None:
                       help=f"self-penetration depth (m) that stops playback (default "
                            f"{DEFAULT_COLLISION_TOLERANCE:g})")
     play.add_argument("--allow-collisions", action="store_true",
-                      help="play even if servo poses self-penetrate")
+                      help="play even if servo poses self-penetrate (no check, no resolution)")
+    play.add_argument("--no-resolve", action="store_true",
+                      help="do not move retargeted poses out of self-contact (they are still "
+                           "checked, and refused when they penetrate)")
     play.add_argument("--export", default=None, metavar="TICKS.csv",
                       help="write one row per control cycle: time and every servo's goal "
                            "tick, columns named by joint (mock and real ports)")
@@ -275,14 +278,26 @@ def _confirm(args: argparse.Namespace, question: str) -> bool:
         return False
 
 
-def _servo_angles(smap, qpos: np.ndarray, humanoid: str | None) -> np.ndarray:
+def _servo_angles(smap, qpos: np.ndarray, humanoid: str | None, resolve: bool = True
+                  ) -> np.ndarray:
+    """Retarget (T, nq) humanoid poses to the map's joint angles (T, S), then resolve the
+    robot's self-contacts on its model (when the map names one)."""
     from .retarget import Retargeter
+    from .self_contact import SelfContactResolver
 
     retargeter = Retargeter(_source(humanoid))
     if qpos.shape[1] != retargeter.nq:
         raise ServoError(f"qpos has {qpos.shape[1]} columns, the humanoid has nq = "
                          f"{retargeter.nq}")
-    return retargeter.servo_angles(smap, qpos)
+    angles = retargeter.servo_angles(smap, qpos)
+    if not resolve or smap.model_path is None:
+        return angles
+    res = SelfContactResolver(smap).resolve_motion(angles)
+    if res.moved:
+        print(f"self-contact resolved in {len(res.moved)} of {len(angles)} frames (largest "
+              f"move {res.max_displacement * 1000:.0f} mm)"
+              + (f"; {len(res.unresolved)} not fully" if res.unresolved else ""))
+    return res.angles
 
 
 def cmd_play(args: argparse.Namespace) -> int:
@@ -300,7 +315,8 @@ def cmd_play(args: argparse.Namespace) -> int:
         export = _check_writable(args.export) if args.export else None
         qpos, fps = load_motion(args.motion, args.fps)
         try:
-            angles = _servo_angles(smap, qpos, args.humanoid)
+            angles = _servo_angles(smap, qpos, args.humanoid,
+                                   resolve=not args.no_resolve and not args.allow_collisions)
         except ServoError as exc:
             raise ServoError(f"{args.motion}: {exc}") from None
         print(f"{args.motion}: {qpos.shape[0]} frames at {fps:g} fps -> {len(smap)} servos of "

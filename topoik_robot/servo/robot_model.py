@@ -85,7 +85,8 @@ class ServoHumanoid:
         """Contacts deeper than ``tolerance`` (m) among the non-excluded geom pairs."""
         m, d = self.model, self.data
         d.qpos[:] = qpos
-        mujoco.mj_forward(m, d)
+        mujoco.mj_kinematics(m, d)  # geom poses: all that collision detection needs
+        mujoco.mj_collision(m, d)
         out = []
         for c in d.contact[: d.ncon]:
             if c.dist < -tolerance:
@@ -93,3 +94,11 @@ class ServoHumanoid:
                                    mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, c.geom2) or "",
                                    float(-c.dist)))
         return out
+
+    def angles_from_qpos(self, servo_map: object, qpos: np.ndarray) -> np.ndarray:
+        """The map's joint angles (S,) read back from a robot qpos (nq,)."""
+        q = np.asarray(qpos, dtype=float)
+        try:
+            return np.array([q[self._qadr[s.joint]] for s in servo_map.servos])
+        except KeyError as exc:
+            raise ServoMapError(f"robot model {self.path.name} has no joint {exc}") from None
