@@ -58,15 +58,22 @@ def test_play_dry_run_on_the_emulator(motion, capsys):
     assert "dry run" in out and "settled" in out
 
 
-def test_play_refuses_self_penetrating_poses(tmp_path, capsys):
-    ch = character()
-    q = np.repeat(ch.standing_pose()[None], 5, axis=0)
-    q[:, ch.hinge_qpos[ch.joint_index("rradius_rx")]] = np.radians(110)  # forearm into torso
+def test_self_contact_is_resolved_or_refused_before_torque(tmp_path, capsys):
+    db = pytest.importorskip("topoik_robot.database").MotionDatabase.default("basic")
+    # basic records 29 (forearm into the torso) and 37 (forearms crossed) retarget into
+    # self-contact on the servo model
+    q = np.repeat(db.poses[[29, 37]], 3, axis=0)
     path = tmp_path / "hug.npz"
     np.savez(path, qpos=q)
+    # by default the robot's self-contact is resolved on the servo model, then played
     code, out, err = run(["servo", "play", str(path), "--port", "mock"], capsys)
-    assert code == 1
-    assert "self-penetrate" in err and "r_forearm" in err and "--allow-collisions" in err
+    assert code == 0, err
+    assert "self-contact resolved in 6 of 6 frames" in out
+    # without the resolution the guard refuses it before torque goes on
+    code, out, err = run(["servo", "play", str(path), "--port", "mock", "--no-resolve"], capsys)
+    assert code == 1 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "self-penetrates" in err and "forearm" in err
+    assert "safe start" not in out  # refused while planning
     code, out, err = run(["servo", "play", str(path), "--port", "mock", "--allow-collisions"],
                          capsys)
     assert code == 0 and "warning" in err

@@ -439,8 +439,9 @@ def cmd_scan(args: argparse.Namespace) -> int:
         else:
             bauds = [2_000_000, 1_000_000, 57_600]
         ids = _parse_ids(args.ids) if args.ids else None
-        if args.port == MOCK_PORT:
-            port: object = MockBus.from_servo_map(smap)
+        if args.port == MOCK_PORT:  # the emulated adapter's latency timer: --latency-ms
+            port: object = MockBus.from_servo_map(
+                smap, latency_ms=MOCK_LATENCY_MS if args.latency_ms is None else args.latency_ms)
             if smap.power is not None:  # the emulated board powers the servos first
                 port.power_mem[smap.power.address] = smap.power.value
             print(f"scanning the bus emulator holding {smap.name}")
