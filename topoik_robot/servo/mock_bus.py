@@ -52,7 +52,8 @@ from .control_table import SERVO_MODELS, ServoModel, baud_code, baud_of
 from .errors import ServoError, require_sdk
 
 FTDI_LATENCY_MS = 16.0  # the FTDI latency timer's default (and dynamixel_sdk's LATENCY_TIMER)
-BLOCKED_OVERLOAD_S = 1.0  # a blocked servo pushing this long raises its overload error
+BLOCKED_OVERLOAD_S = 1.0  # a blocked servo pushing this long...
+BLOCKED_OVERLOAD_TICKS = 100  # ...this far from its goal (~9 deg) raises its overload error
 OVERLOAD_BIT = 0x20  # XM430 Hardware Error Status bit 5: overload
 
 
@@ -111,6 +112,7 @@ class MockServo:
         self.registered: tuple[int, bytes] | None = None
         self.last_error = 0
         self.blocked_since: float | None = None  # injected: the joint cannot move
+        self.pushing_since: float | None = None  # blocked and far from the goal since
         self._t: float | None = None
 
     # ------------------------------------------------------------------ memory
@@ -190,8 +192,11 @@ class MockServo:
         goal = float(self.goal)
         moving = False
         if self.blocked_since is not None:
-            if (self.torque and t - self.blocked_since > BLOCKED_OVERLOAD_S
-                    and abs(goal - self._pos) > 20):
+            if not self.torque or abs(goal - self._pos) <= BLOCKED_OVERLOAD_TICKS:
+                self.pushing_since = None
+            elif self.pushing_since is None:
+                self.pushing_since = t
+            elif t - self.pushing_since > BLOCKED_OVERLOAD_S:
                 self.hardware_error = self.hardware_error | OVERLOAD_BIT
             dt = 0.0
         if self.torque and dt > 0:
