@@ -1,46 +1,105 @@
-"""Servo path cost: retargeting per frame, and one control cycle through the SDK into the emulator.
+"""Servo path: retargeting cost, stream rate and jitter with emulated USB latency, and how
+many database postures and packaged scenarios play clean on the emulated OP3.
 
-Run: ``python benchmarks/bench_servo.py``. A 50 Hz stream leaves 20 ms per cycle; the
-host-side cost of a cycle (sync write + sync read, SDK packet building and parsing) is what
-this measures, with the bus emulator standing in for the wire.
+Run: ``python benchmarks/bench_servo.py [--postures 200] [--scenarios]``.
+
+* Rate and jitter are measured on the emulator's clock from the times the goal sync writes
+  reach the bus: 50 Hz leaves 20 ms per cycle, the FTDI default latency timer (16 ms) eats
+  most of it, and the status reads every ``status_every`` cycles overrun (their deadlines
+  are skipped, not caught up). 1 ms is what ROBOTIS advises for the latency timer.
+* "Clean" means: retargeted, self-contact resolved on the servo model, planned (every
+  streamed sample checked: approach from the zero pose, limits, speed, self-contact) and
+  streamed to the emulator with no fault, without ``--allow-collisions``.
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
 
 from topoik_robot.character import Character
-from topoik_robot.servo import DynamixelDriver, MockBus, Retargeter, ServoHumanoid, ServoMap
+from topoik_robot.database import MotionDatabase
+from topoik_robot.servo import DynamixelDriver, MockBus, Retargeter, ServoMap
+from topoik_robot.servo.errors import ServoError
+from topoik_robot.servo.self_contact import SelfContactResolver
+
+
+def stream_timing(smap: ServoMap, angles: np.ndarray, latency_ms: float) -> str:
+    bus = MockBus.from_servo_map(smap, latency_ms=latency_ms)
+    with DynamixelDriver(smap, bus) as drv:
+        bus.clear_logs()
+        wall = time.perf_counter()
+        report = drv.play(angles, fps=50.0, settle=False, approach_s=0.0)
+        wall = time.perf_counter() - wall
+    sid = smap.ids[0]
+    t = np.array([g.time for g in bus.goal_writes if g.id == sid])
+    dt = np.diff(t) * 1e3
+    rate = (len(t) - 1) / (t[-1] - t[0])
+    return (f"latency {latency_ms:4.1f} ms: {report.cycles} cycles, {rate:5.1f} Hz sent "
+            f"(target {report.rate_hz:g}), interval median {np.median(dt):.1f} ms, jitter "
+            f"(std) {np.std(dt):.1f} ms, max {dt.max():.1f} ms, skipped deadlines "
+            f"{report.skipped}; host {wall / report.cycles * 1e3:.2f} ms/cycle")
+
+
+def postures_clean(smap: ServoMap, angles: np.ndarray) -> tuple[int, list[str]]:
+    clean, problems = 0, []
+    for i, a in enumerate(angles):
+        bus = MockBus.from_servo_map(smap, latency_ms=0)
+        try:
+            with DynamixelDriver(smap, bus) as drv:
+                rep = drv.play(a[None], fps=30.0, approach_s=1.0)
+            clean += rep.settled
+        except ServoError as exc:
+            problems.append(f"posture {i}: {exc}")
+    return clean, problems
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--postures", type=int, default=200)
+    ap.add_argument("--scenarios", action="store_true", help="also play the 4 scenarios")
+    args = ap.parse_args()
     ch = Character()
     rt = Retargeter(ch)
     smap = ServoMap.load()
-    robot = ServoHumanoid()
-    rng = np.random.default_rng(0)
-    poses = np.repeat(ch.standing_pose()[None], 500, axis=0)
-    poses[:, ch.hinge_qpos] += rng.normal(scale=0.2, size=(500, len(ch.hinge_qpos)))
+    resolver = SelfContactResolver(smap)
+    poses = MotionDatabase.default("basic").poses[:args.postures]
 
     t = time.perf_counter()
-    angles = rt.servo_angles(smap, poses)
-    per_frame = (time.perf_counter() - t) / len(poses)
-    print(f"retarget: {per_frame * 1e6:.0f} us/frame")
-
+    raw = np.array([rt.servo_angles(smap, p) for p in poses])
+    t_rt = (time.perf_counter() - t) / len(poses)
     t = time.perf_counter()
-    for a in angles:
-        robot.penetrations(robot.qpos_from_map(smap, a))
-    print(f"self-penetration check: {(time.perf_counter() - t) / len(angles) * 1e6:.0f} us/frame")
+    res = resolver.resolve_motion(raw)
+    t_res = (time.perf_counter() - t) / len(poses)
+    print(f"retarget {t_rt * 1e6:.0f} us/frame; self-contact resolution {t_res * 1e3:.2f} "
+          f"ms/frame ({len(res.moved)} of {len(poses)} moved, largest "
+          f"{res.max_displacement * 1000:.1f} mm, {len(res.unresolved)} above the clearance)")
 
-    bus = MockBus.from_servo_map(smap)
-    with DynamixelDriver(smap, bus) as drv:
-        t = time.perf_counter()
-        report = drv.play(angles[:250], fps=50.0, settle=False)
-        wall = time.perf_counter() - t
-    print(f"stream: {report.cycles} cycles, {wall / report.cycles * 1e3:.2f} ms host time/cycle "
-          f"(simulated bus time {report.duration / report.cycles * 1e3:.1f} ms/cycle)")
+    motion = np.repeat(res.angles[:1], 250, axis=0)
+    motion[:, 0] += 0.4 * np.sin(np.linspace(0, 2 * np.pi, 250))  # a 5 s shoulder swing
+    for latency in (16.0, 1.0, 0.0):
+        print("stream " + stream_timing(smap, motion, latency))
+
+    clean, problems = postures_clean(smap, res.angles)
+    print(f"database postures: {clean} of {len(poses)} play clean from the zero pose")
+    for p in problems[:5]:
+        print("  " + p)
+
+    if args.scenarios:
+        from topoik_robot.servo.cli import load_motion
+
+        for name in ("basic", "ladder", "chair_setup1", "chair_setup2"):
+            qpos, fps = load_motion(name)
+            angles = resolver.resolve_motion(rt.servo_angles(smap, qpos)).angles
+            bus = MockBus.from_servo_map(smap)
+            try:
+                with DynamixelDriver(smap, bus) as drv:
+                    rep = drv.play(angles, fps=fps)
+                print(f"scenario {name}: {rep.summary()}")
+            except ServoError as exc:
+                print(f"scenario {name}: FAILED: {exc}")
 
 
 if __name__ == "__main__":
