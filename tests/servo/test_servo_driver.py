@@ -13,7 +13,6 @@ from hypothesis import strategies as st
 
 from topoik_robot._resources import data_path
 from topoik_robot.errors import ServoError
-from topoik_robot.servo.guard import PoseGuard
 from topoik_robot.servo import (
     DynamixelDriver,
     MockBus,
@@ -24,6 +23,7 @@ from topoik_robot.servo import (
 )
 from topoik_robot.servo import packets as P
 from topoik_robot.servo.errors import ServoDependencyError, require_sdk
+from topoik_robot.servo.guard import PoseGuard
 
 pytest.importorskip("dynamixel_sdk")
 SMAP = ServoMap.load()

@@ -195,7 +195,8 @@ def test_real_contacts_are_checked(joints):
     q = ROBOT.qpos(joints)
     lo_hi = {n: ROBOT.model.jnt_range[mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_JOINT, n)]
              for n in joints}
-    inside = all(lo <= a <= hi for (lo, hi), a in zip(lo_hi.values(), joints.values()))
+    inside = all(lo <= a <= hi for (lo, hi), a in zip(lo_hi.values(), joints.values(),
+                                                       strict=True))
     assert (not inside) or ROBOT.penetrations(q, tolerance=0.0)
 
 

@@ -37,7 +37,8 @@ A servo map is a TOML file (see ``hardware/op3.toml``)::
     tracking = "hold"                   # a servo is further than tracking_error from its goal
 
 ``[robot]`` also takes ``tracking_error`` (rad, default 0.3) and ``approach_s`` (seconds of
-the safe start from the present pose to the first frame, default 4). ``source = "fixed"`` holds the joint at ``offset``. Every problem is a
+the safe start from the present pose to the first frame, default 4).
+``source = "fixed"`` holds the joint at ``offset``. Every problem is a
 :class:`ServoMapError` naming the file and the servo.
 """
 
