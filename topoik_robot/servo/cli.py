@@ -300,13 +300,45 @@ def _servo_angles(smap, qpos: np.ndarray, humanoid: str | None, resolve: bool = 
     return res.angles
 
 
+class _Session:
+    """The driver a command opens, so that :func:`_on_bus` can always close it."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.drv = None
+
+    def driver(self, smap, port, **kwargs):
+        from .driver import DynamixelDriver
+
+        self.drv = DynamixelDriver(smap, port, retries=self.args.retries,
+                                   latency_timer_ms=self.args.latency_ms, **kwargs)
+        return self.drv
+
+
+def _on_bus(args: argparse.Namespace, body, finish=None) -> int:
+    """Run ``body(session)``: one error line on failure, the driver always closed, then
+    ``finish(driver)``. Returns ``body``'s exit code (0 when it returns None)."""
+    session = _Session(args)
+    try:
+        return body(session) or 0
+    except KeyboardInterrupt:
+        print("interrupted: torque off", file=sys.stderr)
+        return 130
+    except TopoIKError as exc:
+        _err(_one_line(exc))
+        return 1
+    finally:
+        if session.drv is not None:
+            session.drv.close()
+            if finish is not None:
+                finish(session.drv)
+
+
 def cmd_play(args: argparse.Namespace) -> int:
     from .._atomic import atomic_write_text
-    from .driver import DynamixelDriver
     from .guard import PoseGuard
 
-    drv = None
-    try:
+    def body(session: _Session) -> int:
         smap = _load_map(args)
         if not (np.isfinite(args.speed) and args.speed > 0):
             raise ServoError(f"--speed must be positive, got {args.speed}")
@@ -330,10 +362,7 @@ def cmd_play(args: argparse.Namespace) -> int:
         if args.port == MOCK_PORT:
             print(f"dry run against the Dynamixel bus emulator, emulating {port.latency_ms:g} "
                   f"ms of USB latency (the FTDI default is 16 ms; --mock-latency-ms changes it)")
-        drv = DynamixelDriver(smap, port, retries=args.retries,
-                              latency_timer_ms=args.latency_ms, log=print, guard=guard)
-        if export is not None:
-            drv.record = []
+        drv = session.driver(smap, port, log=print, guard=guard)
         drv.connect()
         drv.configure()
         plan = drv.plan(angles, fps * args.speed, rate_hz=args.rate)
@@ -350,29 +379,19 @@ def cmd_play(args: argparse.Namespace) -> int:
                 port.inject(spec, offset=port.now())
         drv.stream(plan)
         return 0
-    except KeyboardInterrupt:
-        print("interrupted: torque off", file=sys.stderr)
-        return 130
-    except TopoIKError as exc:
-        _err(_one_line(exc))
-        return 1
-    finally:
-        if drv is not None:
-            drv.close()
-            if args.export and drv.record:
-                atomic_write_text(args.export, ticks_csv(drv.map, drv.record))
-                print(f"wrote {len(drv.record)} cycles to {args.export}")
+
+    def finish(drv) -> None:
+        if args.export and drv.record:
+            atomic_write_text(args.export, ticks_csv(drv.map, drv.record))
+            print(f"wrote {len(drv.record)} cycles to {args.export}")
+
+    return _on_bus(args, body, finish)
 
 
 def cmd_read(args: argparse.Namespace) -> int:
-    from .driver import DynamixelDriver
-
-    drv = None
-    try:
+    def body(session: _Session) -> None:
         smap = _load_map(args)
-        port = _make_port(args, smap)
-        drv = DynamixelDriver(smap, port, retries=args.retries,
-                              latency_timer_ms=args.latency_ms)
+        drv = session.driver(smap, _make_port(args, smap))
         drv.connect()
         failed = drv.disable_torque()
         if failed:
@@ -384,28 +403,17 @@ def cmd_read(args: argparse.Namespace) -> int:
         for s in smap.servos:
             a = s.ticks_to_angle(ticks[s.id])
             print(f"{s.id:3d}  {s.joint:<12} {ticks[s.id]:5d}  {np.degrees(a):7.1f}d")
-        return 0
-    except KeyboardInterrupt:
-        return 130
-    except TopoIKError as exc:
-        _err(_one_line(exc))
-        return 1
-    finally:
-        if drv is not None:
-            drv.close()
+
+    return _on_bus(args, body)
 
 
 def cmd_reboot(args: argparse.Namespace) -> int:
     from .control_table import describe_hardware_error
-    from .driver import DynamixelDriver
 
-    drv = None
-    try:
+    def body(session: _Session) -> None:
         smap = _load_map(args)
         spec = smap.by_id(args.id)
-        port = _make_port(args, smap)
-        drv = DynamixelDriver(smap, port, retries=args.retries,
-                              latency_timer_ms=args.latency_ms)
+        drv = session.driver(smap, _make_port(args, smap))
         drv.open()
         drv.power_on()
         bits = drv.reboot(spec.id)
@@ -413,15 +421,8 @@ def cmd_reboot(args: argparse.Namespace) -> int:
             raise ServoError(f"{spec.label} rebooted, but still reports "
                              f"{describe_hardware_error(bits)}")
         print(f"{spec.label} rebooted: hardware error cleared, torque off")
-        return 0
-    except KeyboardInterrupt:
-        return 130
-    except TopoIKError as exc:
-        _err(_one_line(exc))
-        return 1
-    finally:
-        if drv is not None:
-            drv.close()
+
+    return _on_bus(args, body)
 
 
 def cmd_scan(args: argparse.Namespace) -> int:
