@@ -282,7 +282,7 @@ def _servo_angles(smap, qpos: np.ndarray, humanoid: str | None, resolve: bool = 
                   ) -> np.ndarray:
     """Retarget (T, nq) humanoid poses to the map's joint angles (T, S), then resolve the
     robot's self-contacts on its model (when the map names one)."""
-    from .retarget import Retargeter
+    from .pose_map import Retargeter
     from .self_contact import SelfContactResolver
 
     retargeter = Retargeter(_source(humanoid))

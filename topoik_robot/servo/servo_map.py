@@ -15,7 +15,7 @@ A servo map is a TOML file (see ``hardware/op3.toml``)::
     id = 1
     model = "XM430-W350"
     joint = "r_sho_pitch"               # joint of the robot MJCF
-    source = "rshoulder.pitch"          # retarget channel (topoik_robot.servo.retarget)
+    source = "rshoulder.pitch"          # retarget channel (topoik_robot.servo.pose_map)
     feeds = ["rclavicle_ry", "rclavicle_rz", "rhumerus_rx", "rhumerus_ry", "rhumerus_rz"]
     sign = 1                            # joint angle = sign * channel + offset
     offset = 0.0                        # rad
@@ -57,7 +57,7 @@ from .._resources import data_path
 from ..errors import ModelError
 from .control_table import SERVO_MODELS, ServoModel
 from .errors import ServoMapError
-from .retarget import CHANNEL_INDEX, CHANNELS
+from .pose_map import CHANNEL_INDEX, CHANNELS
 
 FIXED_SOURCE = "fixed"
 SUPPORTED_BAUDRATES = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000,

@@ -1,4 +1,7 @@
-"""Geometric retargeting: humanoid pose -> anatomical joint channels of a servo humanoid.
+"""Pose map: humanoid pose -> anatomical joint channels of a servo humanoid.
+
+(Geometric retargeting to a robot; :mod:`topoik_robot.motions.retarget` is another thing,
+mocap skeletons onto the project humanoid.)
 
 The project humanoid's hinges use the CMU ASF axis frames, so its Euler angles are not a
 servo robot's shoulder pitch or roll. Retargeting is therefore done on geometry: forward

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from topoik_robot._resources import data_path
 from topoik_robot.servo import ServoHumanoid, ServoMap
-from topoik_robot.servo.retarget import (
+from topoik_robot.servo.pose_map import (
     CHANNEL_INDEX,
     CHANNELS,
     Retargeter,
