@@ -245,3 +245,47 @@ def test_robotis_offset_yaml(tmp_path):
         p.write_text(text)
         with pytest.raises(ServoError, match=needle):
             load_robotis_offsets(p)
+
+
+def test_a_late_reply_is_held_through_or_fatal_by_policy():
+    frames = np.repeat(HANG[None], 30, axis=0)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+    with driver(bus) as drv:
+        plan = drv.plan(frames, fps=30.0, approach_s=0.0)
+        bus.drop_replies(7, 1)  # one status packet lost: the sync read is retried
+        rep = drv.stream(plan)
+    assert rep.settled and rep.late_replies == 1  # policy "hold": the stream went on
+    smap = ServoMap.from_dict({**_op3_dict(), "faults": {"late_reply": "torque_off"}},
+                              base_dir=SMAP.path.parent)
+    bus = MockBus.from_servo_map(smap, latency_ms=0)
+    with pytest.raises(ServoCommError, match="late"):
+        with DynamixelDriver(smap, bus) as drv:
+            plan = drv.plan(frames, fps=30.0, approach_s=0.0)
+            bus.drop_replies(7, 1)
+            drv.stream(plan)
+    assert not any(s.torque for s in bus.servos)
+
+
+def test_real_ports_open_exclusively_and_missing_ones_say_so(tmp_path):
+    import os
+
+    from topoik_robot.servo.driver import latency_advice, make_port_handler
+
+    with pytest.raises(ServoCommError, match="no such port; use --port mock"):
+        make_port_handler(str(tmp_path / "ttyUSB9"))
+    master, slave = os.openpty()
+    try:
+        name = os.ttyname(slave)
+        first = make_port_handler(name)
+        first.baudrate = 1_000_000
+        assert first.openPort()
+        second = make_port_handler(name)
+        second.baudrate = 1_000_000
+        with pytest.raises(Exception, match="(?i)lock|busy|exclusive|resource"):
+            second.openPort()
+        first.closePort()
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert "echo 1" in latency_advice("/dev/ttyUSB0", 16.0)
+    assert latency_advice("/dev/ttyUSB0", 1.0) is None
