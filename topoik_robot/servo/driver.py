@@ -831,7 +831,7 @@ class DynamixelDriver:
                                 approach_cycles=plan.approach)
         retries0, late0 = self.retry_count, self.late_replies
         crc0, tx0 = self.crc_errors, self.transactions
-        present = self.read_ticks()
+        present = self._stream_read()
         cmd = self.map.clamp(self.map.from_ticks(present[s.id] for s in self.map.servos))
         vmax = self.map.velocity_limits
         track = self.map.tracking_errors
@@ -846,11 +846,7 @@ class DynamixelDriver:
             self.guard.check(new, previous=cmd, dt=dt, what=f"cycle {cycle}")
             cmd = new
             goals = self._write_angles_unguarded(cmd)
-            late = self.late_replies
-            pos = self.read_ticks()
-            if self.late_replies > late and self.map.faults.get("late_reply") == "torque_off":
-                raise ServoCommError("a servo reply was late (fault policy late_reply = "
-                                     "torque_off)")
+            pos = self._stream_read()
             err = np.abs(self.map.from_ticks(pos[s.id] for s in self.map.servos)
                          - self.map.from_ticks(goals[s.id] for s in self.map.servos))
             report.max_tracking_error = max(report.max_tracking_error,
@@ -924,6 +920,16 @@ class DynamixelDriver:
             exc.critical = False  # the motion completed; torque goes off as usual
             raise exc
         return report
+
+    def _stream_read(self) -> dict[int, int]:
+        """Present positions; a reply that needed a retry is fatal under the map's
+        ``late_reply = "torque_off"`` policy (with "hold" the retry is the hold)."""
+        late = self.late_replies
+        pos = self.read_ticks()
+        if self.late_replies > late and self.map.faults.get("late_reply") == "torque_off":
+            raise ServoCommError("a servo reply was late (fault policy late_reply = "
+                                 "torque_off)")
+        return pos
 
     def _write_angles_unguarded(self, angles: np.ndarray) -> dict[int, int]:
         """Like :meth:`write_angles` without the guard (used inside guarded loops)."""
