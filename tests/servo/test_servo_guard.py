@@ -7,6 +7,7 @@ import pytest
 
 from topoik_robot.errors import TopoIKError
 from topoik_robot.servo import DynamixelDriver, MockBus, ServoMap
+from topoik_robot.servo.emulator import MockBusError
 from topoik_robot.servo.errors import (
     ServoCollisionError,
     ServoCommError,
@@ -14,7 +15,6 @@ from topoik_robot.servo.errors import (
     ServoFaultError,
 )
 from topoik_robot.servo.guard import PoseGuard
-from topoik_robot.servo.mock_bus import MockBusError
 from topoik_robot.servo.servo_map import load_robotis_offsets
 from topoik_robot.servo.trajectory import approach_path
 

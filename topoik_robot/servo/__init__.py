@@ -8,8 +8,8 @@
 from __future__ import annotations
 
 from .control_table import AX_12A, SERVO_MODELS, XM430_W350, ServoModel
+from .emulator import MockBus, MockServo, SimClock
 from .errors import ServoCommError, ServoDependencyError, ServoFaultError, ServoMapError
-from .mock_bus import MockBus, MockServo, SimClock
 from .pose_map import CHANNELS, Retargeter
 from .robot_model import ServoHumanoid
 from .servo_map import ServoMap, ServoSpec

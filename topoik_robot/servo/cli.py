@@ -237,7 +237,7 @@ def _make_port(args: argparse.Namespace, smap) -> object:
         if hint:
             print(f"note: {hint}")
         return args.port
-    from .mock_bus import MockBus, wall_clock
+    from .emulator import MockBus, wall_clock
 
     if not (np.isfinite(args.mock_latency_ms) and args.mock_latency_ms >= 0):
         raise ServoError(f"--mock-latency-ms must be >= 0, got {args.mock_latency_ms}")
@@ -427,7 +427,7 @@ def cmd_reboot(args: argparse.Namespace) -> int:
 
 def cmd_scan(args: argparse.Namespace) -> int:
     from .driver import scan_bus
-    from .mock_bus import MockBus
+    from .emulator import MockBus
     from .servo_map import ServoMap
 
     try:

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from topoik_robot.servo import packets as P
-from topoik_robot.servo.mock_bus import MockBus, SimClock
+from topoik_robot.servo.emulator import MockBus, SimClock
 
 sdk = pytest.importorskip("dynamixel_sdk")
 
