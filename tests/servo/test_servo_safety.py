@@ -159,3 +159,17 @@ def test_mock_latency_is_on_by_default_and_said(knee_bend, capsys):
     assert bus.latency_ms == 16.0
     code, out, _ = run(["servo", "read", "--port", "mock"], capsys)
     assert code == 0
+
+
+def test_torque_on_asks_on_a_terminal_unless_yes(knee_bend, monkeypatch, capsys):
+    from topoik_robot.servo import cli
+
+    monkeypatch.setattr(cli.sys.stdin, "isatty", lambda: True, raising=False)
+    asked = []
+    monkeypatch.setattr("builtins.input", lambda q: asked.append(q) or "n")
+    args = argparse.Namespace(yes=False, port="/dev/ttyUSB0")
+    assert not cli._confirm(args, "Torque on?") and asked == ["Torque on? [y/N] "]
+    assert cli._confirm(argparse.Namespace(yes=True, port="/dev/ttyUSB0"), "Torque on?")
+    assert cli._confirm(argparse.Namespace(yes=False, port="mock"), "Torque on?")
+    monkeypatch.setattr(cli.sys.stdin, "isatty", lambda: False, raising=False)
+    assert cli._confirm(args, "Torque on?") and len(asked) == 1  # no prompt without a tty

@@ -1,8 +1,11 @@
 """Optional hardware path: synthesized postures -> Dynamixel servo commands.
 
-``ServoMap`` (TOML servo maps), ``Retargeter`` (humanoid pose -> anatomical channels),
-``DynamixelDriver`` (dynamixel-sdk based; imported lazily, needs the ``servo`` extra) and
-``MockBus`` (a Protocol 1.0/2.0 bus emulator under the real SDK, for tests and dry runs).
+``ServoMap`` (TOML servo maps), ``Retargeter`` (:mod:`.pose_map`: humanoid pose ->
+anatomical channels), ``SelfContactResolver`` (:mod:`.self_contact`: robot poses out of
+self-contact on the servo model), ``PoseGuard`` (:mod:`.guard`: the one check of every
+streamed pose), ``DynamixelDriver`` (dynamixel-sdk based; imported lazily, needs the
+``servo`` extra) and ``MockBus`` (:mod:`.emulator`: a Protocol 1.0/2.0 bus emulator under
+the real SDK, for tests and dry runs).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ __all__ = [
     "AX_12A", "CHANNELS", "SERVO_MODELS", "XM430_W350", "DynamixelDriver", "MockBus",
     "MockServo", "PlaybackReport", "Retargeter", "ServoCommError", "ServoDependencyError",
     "ServoFaultError", "ServoHumanoid", "ServoMap", "ServoMapError", "ServoModel", "ServoSpec",
-    "ServoStatus", "SimClock", "scan_bus",
+    "ServoStatus", "SimClock", "scan_bus", "PoseGuard", "SelfContactResolver",
 ]
 
 
@@ -28,4 +31,12 @@ def __getattr__(name: str):
         from . import driver
 
         return getattr(driver, name)
+    if name == "PoseGuard":
+        from .guard import PoseGuard
+
+        return PoseGuard
+    if name == "SelfContactResolver":  # needs the contact QP (daqp): imported on use
+        from .self_contact import SelfContactResolver
+
+        return SelfContactResolver
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..errors import ServoError, UnknownNameError
+
 
 @dataclass(frozen=True)
 class Item:
@@ -77,7 +79,7 @@ class ServoModel:
         for it in self.items:
             if it.name == name:
                 return it
-        raise KeyError(f"{self.name} has no control-table item {name!r}")
+        raise UnknownNameError(f"{self.name} has no control-table item {name!r}")
 
     def role(self, role: str) -> Item | None:
         """The item that plays a driver role (``goal``, ``present``, ``torque``, ...)."""
@@ -333,7 +335,7 @@ def baud_code(model: ServoModel, baudrate: int) -> int:
         for code, rate in model.baud_codes.items():
             if rate == baudrate:
                 return code
-        raise ValueError(f"{model.name} does not support {baudrate} baud")
+        raise ServoError(f"{model.name} does not support {baudrate} baud")
     return max(0, round(2_000_000 / baudrate) - 1)
 
 
@@ -341,4 +343,5 @@ def get_model(name: str) -> ServoModel:
     try:
         return SERVO_MODELS[name]
     except KeyError:
-        raise KeyError(f"unknown servo model {name!r}; known: {', '.join(SERVO_MODELS)}") from None
+        raise UnknownNameError(f"unknown servo model {name!r}; known: "
+                               f"{', '.join(SERVO_MODELS)}") from None

@@ -88,7 +88,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _side_sign(side: str) -> float:
     if side not in SIDES:
-        raise ValueError(f"side must be 'r' or 'l', got {side!r}")
+        raise PoseError(f"side must be 'r' or 'l', got {side!r}")
     return -1.0 if side == "r" else 1.0
 
 
@@ -282,7 +282,7 @@ class Retargeter:
             model = source.model
             self._kin = source.kinematics
         else:
-            raise TypeError(f"source must be a Character, MjModel or MJCF path, not {source!r}")
+            raise ModelError(f"source must be a Character, MjModel or MJCF path, not {source!r}")
         self.model = model
         self._data = mujoco.MjData(model)
         self.nq = int(model.nq)
