@@ -3,10 +3,10 @@ many database postures and packaged scenarios play clean on the emulated OP3.
 
 Run: ``python benchmarks/bench_servo.py [--postures 200] [--scenarios]``.
 
-* Rate and jitter are measured on the emulator's clock from the times the goal sync writes
-  reach the bus: 50 Hz leaves 20 ms per cycle, the FTDI default latency timer (16 ms) eats
-  most of it, and the status reads every ``status_every`` cycles overrun (their deadlines
-  are skipped, not caught up). 1 ms is what ROBOTIS advises for the latency timer.
+* Rate and jitter are measured from the times the goal sync writes reach the emulated bus,
+  in simulated time and once in wall-clock time (the host's real scheduling): 50 Hz leaves
+  20 ms per cycle, the FTDI default latency timer (16 ms) takes most of it; every cycle
+  makes exactly one read (positions, or one status item on status cycles), so it fits.
 * "Clean" means: retargeted, self-contact resolved on the servo model, planned (every
   streamed sample checked: approach from the zero pose, limits, speed, self-contact) and
   streamed to the emulator with no fault, without ``--allow-collisions``.
@@ -22,12 +22,15 @@ import numpy as np
 from topoik_robot.character import Character
 from topoik_robot.database import MotionDatabase
 from topoik_robot.servo import DynamixelDriver, MockBus, Retargeter, ServoMap
+from topoik_robot.servo.emulator import wall_clock
 from topoik_robot.servo.errors import ServoError
 from topoik_robot.servo.self_contact import SelfContactResolver
 
 
-def stream_timing(smap: ServoMap, angles: np.ndarray, latency_ms: float) -> str:
-    bus = MockBus.from_servo_map(smap, latency_ms=latency_ms)
+def stream_timing(smap: ServoMap, angles: np.ndarray, latency_ms: float,
+                  realtime: bool = False) -> str:
+    bus = MockBus.from_servo_map(smap, latency_ms=latency_ms,
+                                 clock=wall_clock if realtime else None)
     with DynamixelDriver(smap, bus) as drv:
         bus.clear_logs()
         wall = time.perf_counter()
@@ -37,7 +40,8 @@ def stream_timing(smap: ServoMap, angles: np.ndarray, latency_ms: float) -> str:
     t = np.array([g.time for g in bus.goal_writes if g.id == sid])
     dt = np.diff(t) * 1e3
     rate = (len(t) - 1) / (t[-1] - t[0])
-    return (f"latency {latency_ms:4.1f} ms: {report.cycles} cycles, {rate:5.1f} Hz sent "
+    clock = "wall clock" if realtime else "simulated"
+    return (f"{clock}, latency {latency_ms:4.1f} ms: {report.cycles} cycles, {rate:5.1f} Hz sent "
             f"(target {report.rate_hz:g}), interval median {np.median(dt):.1f} ms, jitter "
             f"(std) {np.std(dt):.1f} ms, max {dt.max():.1f} ms, skipped deadlines "
             f"{report.skipped}; host {wall / report.cycles * 1e3:.2f} ms/cycle")
@@ -81,6 +85,7 @@ def main() -> None:
     motion[:, 0] += 0.4 * np.sin(np.linspace(0, 2 * np.pi, 250))  # a 5 s shoulder swing
     for latency in (16.0, 1.0, 0.0):
         print("stream " + stream_timing(smap, motion, latency))
+    print("stream " + stream_timing(smap, motion[:100], 16.0, realtime=True))
 
     clean, problems = postures_clean(smap, res.angles)
     print(f"database postures: {clean} of {len(poses)} play clean from the zero pose")

@@ -289,3 +289,14 @@ def test_real_ports_open_exclusively_and_missing_ones_say_so(tmp_path):
         os.close(slave)
     assert "echo 1" in latency_advice("/dev/ttyUSB0", 16.0)
     assert latency_advice("/dev/ttyUSB0", 1.0) is None
+
+
+def test_a_stream_fits_50_hz_with_the_default_usb_latency():
+    """One read a cycle (positions, or one status item): 16 ms latency does not overrun."""
+    bus = MockBus.from_servo_map(SMAP)
+    assert bus.latency_ms == 16.0
+    frames = np.repeat(HANG[None], 60, axis=0)
+    frames[:, 0] = np.linspace(0, 0.5, 60)
+    with driver(bus) as drv:
+        rep = drv.play(frames, fps=30.0, approach_s=0.0)
+    assert rep.settled and rep.overruns == 0 and rep.skipped == 0

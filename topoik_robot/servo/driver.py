@@ -693,22 +693,40 @@ class DynamixelDriver:
         """Read the status and raise :class:`ServoFaultError` on a fault or overheating, and
         (while torque should be on) on a servo whose torque went off by itself."""
         status = self.read_status()
-        for st in status:
-            if not st.ok:
-                raise ServoFaultError(f"{self._label(st.id)}: hardware error: "
-                                      f"{describe_hardware_error(st.hardware_error)}",
-                                      st.id, st.hardware_error)
-            if st.temperature is not None and st.temperature > self.map.temperature_limit:
-                raise ServoFaultError(f"{self._label(st.id)}: temperature {st.temperature} C "
-                                      f"exceeds the map's limit {self.map.temperature_limit:g} C",
-                                      st.id)
+        self._judge("hardware_error", {st.id: st.hardware_error for st in status})
+        self._judge("temperature", {st.id: st.temperature for st in status
+                                    if st.temperature is not None})
         if self.torque_on:
-            off = [i for i, t in self._read_role_all("torque").items() if not t]
-            if off:
-                raise ServoFaultError(f"{self._label(off[0])}: torque went off by itself "
-                                      f"(the servo rebooted or lost power)", off[0],
-                                      critical=False)
+            self._judge("torque", self._read_role_all("torque"))
         return status
+
+    #: What a stream's status cycles read, one item per cycle in turn (Protocol 2.0).
+    STATUS_ITEMS = ("hardware_error", "torque", "temperature")
+
+    def _check_status_item(self, k: int) -> None:
+        """The ``k``-th status cycle of a stream: one item for every servo, judged."""
+        if self.map.protocol != 2.0:  # the alert bits come with every status packet
+            self.check_status()
+            return
+        role = self.STATUS_ITEMS[k % len(self.STATUS_ITEMS)]
+        self._judge(role, self._read_role_all(role))
+
+    def _judge(self, role: str, values: Mapping[int, int]) -> None:
+        """Raise the fault that status ``values`` (id -> value of ``role``) show, if any."""
+        for sid, v in values.items():
+            if role == "hardware_error" and v:
+                raise ServoFaultError(f"{self._label(sid)}: hardware error: "
+                                      f"{describe_hardware_error(v)}", sid, v)
+            if role == "temperature" and v > self.map.temperature_limit:
+                raise ServoFaultError(f"{self._label(sid)}: temperature {v} C exceeds the "
+                                      f"map's limit {self.map.temperature_limit:g} C", sid)
+            if role == "torque" and self.torque_on and not v:
+                spec = self.map.by_id(sid)
+                if spec.model.role("hardware_error") is not None:  # shut down by a fault?
+                    self._judge("hardware_error",
+                                {sid: self._read(spec, "hardware_error", check_alert=False)})
+                raise ServoFaultError(f"{self._label(sid)}: torque went off by itself (the "
+                                      f"servo rebooted or lost power)", sid, critical=False)
 
     # ------------------------------------------------------------------ streaming
     def _check_rate(self, rate_hz: float | None) -> float:
@@ -816,11 +834,13 @@ class DynamixelDriver:
                on_cycle: Callable[[int, dict[int, int]], None] | None = None) -> PlaybackReport:
         """Send a :class:`Plan` at its rate, every command velocity-limited and checked.
 
-        The sample sent at each cycle is the one due at that time: a cycle that overruns
-        skips the deadlines it missed (no catch-up burst). Each cycle reads the present
-        positions back; a servo further than its ``tracking_error`` from its goal, or
-        (every ``status_every`` cycles) with a hardware error or its torque off, is a
-        fault, handled by the map's fault policy. With ``settle`` the final pose is held
+        The sample sent at each cycle is the one due at that time. After a cycle that
+        overruns, the next starts at once with the sample then due: the deadlines missed are
+        skipped, and the schedule is re-phased so that no two cycles go out closer than one
+        period (no catch-up burst; the velocity limit holds per period). Each cycle makes
+        one read: the present positions (a servo further than its ``tracking_error`` from
+        its goal is a fault) or, every ``status_every`` cycles, one status item in turn
+        (hardware error, torque, temperature). Faults follow the map's fault policy. With ``settle`` the final pose is held
         until every servo is within ``tolerance`` ticks (or ``settle_timeout`` passes).
         """
         self._need_torque()
@@ -835,45 +855,42 @@ class DynamixelDriver:
         cmd = self.map.clamp(self.map.from_ticks(present[s.id] for s in self.map.servos))
         vmax = self.map.velocity_limits
         track = self.map.tracking_errors
-        start = self.clock()
+        start = t0 = self.clock()
         cycle = 0
         slot = 0  # index of the sample due now
+        last_pos = present
 
         def step(target: np.ndarray) -> dict[int, int]:
-            nonlocal cmd, cycle, slot
+            nonlocal cmd, cycle, slot, last_pos, start
             new = self.map.clamp(limit_step(cmd, target, vmax, dt))
             report.velocity_limited += int(np.count_nonzero(np.abs(new - target) > 1e-12))
             self.guard.check(new, previous=cmd, dt=dt, what=f"cycle {cycle}")
             cmd = new
             goals = self._write_angles_unguarded(cmd)
-            pos = self._stream_read()
-            err = np.abs(self.map.from_ticks(pos[s.id] for s in self.map.servos)
-                         - self.map.from_ticks(goals[s.id] for s in self.map.servos))
-            report.max_tracking_error = max(report.max_tracking_error,
-                                            max(abs(pos[i] - goals[i]) for i in goals))
-            bad = np.flatnonzero(err > track)
-            if bad.size:
-                s = self.map.servos[int(bad[np.argmax(err[bad])])]
-                i = self.map.index_of(s.id)
-                self._fault(ServoFaultError(
-                    f"{s.label}: {np.degrees(err[i]):.0f} deg from its goal, over the map's "
-                    f"tracking error {np.degrees(track[i]):.0f} deg (blocked, or not "
-                    f"following)", s.id, critical=False), "tracking")
             if (cycle + 1) % self.status_every == 0:
+                # a status cycle reads one status item instead of the positions: it costs
+                # one read like every cycle, so a slow USB latency does not make it overrun
                 try:
-                    self.check_status()
+                    self._check_status_item((cycle + 1) // self.status_every - 1)
                 except ServoFaultError as exc:
                     self._fault(exc, "tracking")
+                pos = last_pos
+            else:
+                pos = last_pos = self._stream_read()
+                self._check_tracking(pos, goals, track, report)
             if on_cycle is not None:
                 on_cycle(cycle, pos)
             cycle += 1
             now = self.clock()
             nxt = slot + 1
             if now > start + nxt * dt + 1e-9:
+                # late: start at once with the sample due now; the deadlines in between
+                # are skipped (never sent in a burst to catch up)
                 report.overruns += 1
-                late_slot = int(math.floor((now - start) / dt + 1e-9)) + 1
-                report.skipped += late_slot - nxt
-                nxt = late_slot
+                due = int(math.floor((now - start) / dt + 1e-9))
+                report.skipped += max(0, due - nxt)
+                nxt = max(nxt, due)
+                start = now - nxt * dt  # re-phase: the next cycle is a full period away
             slot = nxt
             self.sleep(max(0.0, start + slot * dt - now))
             return pos
@@ -905,7 +922,7 @@ class DynamixelDriver:
             except ServoFaultError as exc:
                 self._fault(exc, "tracking")
         report.cycles = cycle
-        report.duration = self.clock() - start
+        report.duration = self.clock() - t0
         report.retries = self.retry_count - retries0
         report.late_replies = self.late_replies - late0
         report.crc_errors = self.crc_errors - crc0
@@ -920,6 +937,22 @@ class DynamixelDriver:
             exc.critical = False  # the motion completed; torque goes off as usual
             raise exc
         return report
+
+    def _check_tracking(self, pos: Mapping[int, int], goals: Mapping[int, int],
+                        track: np.ndarray, report: PlaybackReport) -> None:
+        """A servo further than its ``tracking_error`` from its goal is a fault."""
+        err = np.abs(self.map.from_ticks(pos[s.id] for s in self.map.servos)
+                     - self.map.from_ticks(goals[s.id] for s in self.map.servos))
+        report.max_tracking_error = max(report.max_tracking_error,
+                                        max(abs(pos[i] - goals[i]) for i in goals))
+        bad = np.flatnonzero(err > track)
+        if bad.size:
+            i = int(bad[np.argmax(err[bad])])
+            s = self.map.servos[i]
+            self._fault(ServoFaultError(
+                f"{s.label}: {np.degrees(err[i]):.0f} deg from its goal, over the map's "
+                f"tracking error {np.degrees(track[i]):.0f} deg (blocked, or not following)",
+                s.id, critical=False), "tracking")
 
     def _stream_read(self) -> dict[int, int]:
         """Present positions; a reply that needed a retry is fatal under the map's
