@@ -300,3 +300,16 @@ def test_a_stream_fits_50_hz_with_the_default_usb_latency():
     with driver(bus) as drv:
         rep = drv.play(frames, fps=30.0, approach_s=0.0)
     assert rep.settled and rep.overruns == 0 and rep.skipped == 0
+
+
+def test_a_jammed_joint_that_moves_little_fails_when_the_motion_ends():
+    """Under the tracking error the whole way, but not where it should be at the end."""
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+    frames = np.repeat(HANG[None], 30, axis=0)
+    frames[:, SMAP.index_of(14)] = np.linspace(0.0, 0.05, 30)  # l_knee: 3 degrees
+    with pytest.raises(ServoFaultError, match=r"servo 14 \(l_knee\): 2\.9 deg from its last "
+                                              r"goal.*settle_error") as info:
+        with driver(bus) as drv:
+            bus.block(14)
+            drv.play(frames, fps=30.0, approach_s=0.0, settle_timeout=1.0)
+    assert not info.value.critical

@@ -840,8 +840,10 @@ class DynamixelDriver:
         period (no catch-up burst; the velocity limit holds per period). Each cycle makes
         one read: the present positions (a servo further than its ``tracking_error`` from
         its goal is a fault) or, every ``status_every`` cycles, one status item in turn
-        (hardware error, torque, temperature). Faults follow the map's fault policy. With ``settle`` the final pose is held
-        until every servo is within ``tolerance`` ticks (or ``settle_timeout`` passes).
+        (hardware error, torque, temperature). Faults follow the map's fault policy.
+        With ``settle`` the final pose is held until every servo is within ``tolerance``
+        ticks or ``settle_timeout`` passes; a servo then further than the map's
+        ``settle_error`` from its last goal is a fault too.
         """
         self._need_torque()
         rate = plan.rate_hz
@@ -921,6 +923,8 @@ class DynamixelDriver:
                 self.check_status()
             except ServoFaultError as exc:
                 self._fault(exc, "tracking")
+            if not report.settled:
+                self._check_settled(pos, final, settle_timeout)
         report.cycles = cycle
         report.duration = self.clock() - t0
         report.retries = self.retry_count - retries0
@@ -952,6 +956,20 @@ class DynamixelDriver:
             self._fault(ServoFaultError(
                 f"{s.label}: {np.degrees(err[i]):.0f} deg from its goal, over the map's "
                 f"tracking error {np.degrees(track[i]):.0f} deg (blocked, or not following)",
+                s.id, critical=False), "tracking")
+
+    def _check_settled(self, pos: Mapping[int, int], final: np.ndarray,
+                       settle_timeout: float) -> None:
+        """After the settle wait, a servo further than ``settle_error`` from its last goal
+        fails the run (a jammed joint that did not need to move far)."""
+        err = np.abs(self.map.from_ticks(pos[s.id] for s in self.map.servos) - final)
+        i = int(np.argmax(err))
+        if err[i] > self.map.settle_error:
+            s = self.map.servos[i]
+            self._fault(ServoFaultError(
+                f"{s.label}: {np.degrees(err[i]):.1f} deg from its last goal {settle_timeout:g} "
+                f"s after the motion, over the map's settle_error "
+                f"{np.degrees(self.map.settle_error):.1f} deg (blocked or overloaded)",
                 s.id, critical=False), "tracking")
 
     def _stream_read(self) -> dict[int, int]:

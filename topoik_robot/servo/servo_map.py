@@ -36,8 +36,11 @@ A servo map is a TOML file (see ``hardware/op3.toml``)::
     late_reply = "hold"                 # a servo missed one status packet
     tracking = "hold"                   # a servo is further than tracking_error from its goal
 
-``[robot]`` also takes ``tracking_error`` (rad, default 0.3) and ``approach_s`` (seconds of
-the safe start from the present pose to the first frame, default 4).
+``[robot]`` also takes ``tracking_error`` (rad, default 0.3), ``approach_s`` (seconds of
+the safe start from the present pose to the first frame, default 4) and ``settle_error``
+(rad, default 0.01: a servo further than this from its last goal once the motion has
+ended and settled fails the run; raise it for a loaded robot whose P-only position control
+keeps a steady-state error).
 ``source = "fixed"`` holds the joint at ``offset``. Every problem is a
 :class:`ServoMapError` naming the file and the servo.
 """
@@ -64,7 +67,7 @@ SUPPORTED_BAUDRATES = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000
                        921600, 1000000, 1152000, 2000000, 2500000, 3000000, 3500000, 4000000)
 
 _ROBOT_KEYS = {"name", "protocol", "baudrate", "model", "rate_hz", "temperature_limit",
-               "return_delay_us", "tracking_error", "approach_s"}
+               "return_delay_us", "tracking_error", "approach_s", "settle_error"}
 _SERVO_KEYS = {"id", "model", "joint", "source", "feeds", "sign", "offset", "min", "max",
                "velocity_limit", "tracking_error", "calibration"}
 _POWER_KEYS = {"id", "address", "value", "wait_s"}
@@ -72,6 +75,7 @@ FAULT_KINDS = ("late_reply", "tracking")
 FAULT_ACTIONS = ("hold", "torque_off")
 DEFAULT_TRACKING_ERROR = 0.3  # rad (17 deg, 196 ticks of an XM430)
 DEFAULT_APPROACH_S = 4.0  # ROBOTIS-OP3 op3_base_module/data/ini_pose.yaml: mov_time 4.0
+DEFAULT_SETTLE_ERROR = 0.01  # rad (0.6 deg, 7 XM430 ticks) left when a motion has ended
 _REQUIRED_SERVO_KEYS = ("id", "model", "joint", "source", "min", "max", "velocity_limit")
 
 
@@ -171,7 +175,8 @@ class ServoMap:
                  temperature_limit: float = 70.0, model_path: Path | None = None,
                  path: Path | None = None, return_delay_us: int | None = None,
                  approach_s: float = DEFAULT_APPROACH_S, power: PowerStep | None = None,
-                 faults: Mapping[str, str] | None = None) -> None:
+                 faults: Mapping[str, str] | None = None,
+                 settle_error: float = DEFAULT_SETTLE_ERROR) -> None:
         self.servos: tuple[ServoSpec, ...] = tuple(sorted(servos, key=lambda s: s.id))
         self.name = name
         self.protocol = float(protocol)
@@ -182,6 +187,7 @@ class ServoMap:
         self.path = path
         self.return_delay_us = return_delay_us
         self.approach_s = float(approach_s)
+        self.settle_error = float(settle_error)
         self.power = power
         self.faults = {k: "hold" for k in FAULT_KINDS} | dict(faults or {})
         self._by_id = {s.id: s for s in self.servos}
@@ -266,6 +272,9 @@ class ServoMap:
         approach = _number(robot.get("approach_s", DEFAULT_APPROACH_S), "approach_s", rw)
         if not 0.0 <= approach <= 60.0:
             raise ServoMapError(f"{rw}: approach_s must be in [0, 60] s, got {approach}")
+        settle = _number(robot.get("settle_error", DEFAULT_SETTLE_ERROR), "settle_error", rw)
+        if not 0.0 < settle <= 0.5:
+            raise ServoMapError(f"{rw}: settle_error must be in (0, 0.5] rad, got {settle}")
         power = _parse_power(data.get("power"), where, protocol)
         faults = _parse_faults(data.get("faults"), where)
         model_path = None
@@ -310,7 +319,7 @@ class ServoMap:
         return cls(specs, name=name, protocol=protocol, baudrate=baudrate, rate_hz=rate_hz,
                    temperature_limit=temp, model_path=model_path, path=path,
                    return_delay_us=return_delay, approach_s=approach, power=power,
-                   faults=faults)
+                   faults=faults, settle_error=settle)
 
     # ------------------------------------------------------------------ access
     def __len__(self) -> int:
@@ -387,7 +396,7 @@ class ServoMap:
                         rate_hz=self.rate_hz, temperature_limit=self.temperature_limit,
                         model_path=self.model_path, path=self.path,
                         return_delay_us=self.return_delay_us, approach_s=self.approach_s,
-                        power=self.power, faults=self.faults)
+                        power=self.power, faults=self.faults, settle_error=self.settle_error)
 
     def angles_by_joint(self, angles: np.ndarray) -> dict[str, float]:
         return {s.joint: float(a) for s, a in zip(self.servos, angles, strict=True)}
