@@ -47,6 +47,10 @@ class ServoCollisionError(ServoError):
     critical = False
 
 
+class MockBusError(ServoError):
+    """The bus emulator was set up wrongly (bad protocol, duplicate id, bad fault spec)."""
+
+
 class ServoDependencyError(ServoError, ImportError):
     """The optional ``servo`` extra (dynamixel-sdk, pyserial) is not installed."""
 

@@ -16,7 +16,8 @@ The driver never imports this package: it recognizes a bus by its ``port_handler
 
 from __future__ import annotations
 
-from .bus import FTDI_LATENCY_MS, MockBus, MockBusError
+from ..errors import MockBusError
+from .bus import FTDI_LATENCY_MS, MockBus
 from .clock import SimClock, wall_clock
 from .sdk import MockSerial, mock_port_handler_class
 from .servo import GoalWrite, MockServo

@@ -47,7 +47,7 @@ from collections.abc import Callable, Mapping
 
 from .. import packets as P
 from ..control_table import SERVO_MODELS, ServoModel
-from ..errors import ServoError
+from ..errors import MockBusError
 from . import protocol1, protocol2
 from .clock import SimClock
 from .request import Request
@@ -55,10 +55,6 @@ from .sdk import MockSerial, mock_port_handler_class
 from .servo import GoalWrite, MockServo
 
 FTDI_LATENCY_MS = 16.0  # the FTDI latency timer's default (and dynamixel_sdk's LATENCY_TIMER)
-
-
-class MockBusError(ServoError):
-    """The bus emulator was set up wrongly (bad protocol, duplicate id, bad fault spec)."""
 
 
 class MockBus:
