@@ -14,7 +14,7 @@ from .errors import ServoCollisionError, ServoError
 from .robot_model import ServoHumanoid
 from .servo_map import ServoMap
 
-DEFAULT_COLLISION_TOLERANCE = 0.005  # m of self-penetration that stops a stream
+DEFAULT_COLLISION_TOLERANCE = 0.0  # m of self-penetration that stops a stream: any
 
 
 class PoseGuard:
