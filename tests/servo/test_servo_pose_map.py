@@ -327,3 +327,22 @@ def test_motion_channels_are_continuous():
     c = rt.motion_channels(motion)
     assert c.shape == (40, len(CHANNELS))
     assert np.max(np.abs(np.diff(c, axis=0))) < 0.2
+
+
+def test_each_contact_exclusion_is_a_pair_that_touches_at_rest():
+    """Only pairs that really touch are excluded: without the <contact> block, the robot at
+    rest touches exactly in the excluded pairs (hip-yaw servo / thigh, nested in the hip)."""
+    import re
+
+    text = data_path("models", "servo_humanoid.xml").read_text()
+    excluded = {tuple(sorted(p)) for p in re.findall(
+        r'<exclude body1="(\w+)" body2="(\w+)"/>', text)}
+    assert excluded
+    bare = mujoco.MjModel.from_xml_string(re.sub(r"<contact>.*?</contact>", "", text,
+                                                 flags=re.S))
+    d = mujoco.MjData(bare)
+    mujoco.mj_forward(bare, d)
+    touching = {tuple(sorted(mujoco.mj_id2name(bare, mujoco.mjtObj.mjOBJ_BODY,
+                                               bare.geom_bodyid[g]) for g in (c.geom1, c.geom2)))
+                for c in d.contact[: d.ncon]}
+    assert touching == excluded
