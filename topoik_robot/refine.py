@@ -22,8 +22,9 @@ step's output, the data prior):
 - Contacts are linearized again every iteration, from the current posture; the trust region
   keeps the step inside the margin in which near pairs are seen.
 
-The QP is solved by DAQP (a dense active-set solver with simple-bound support, as mink
-uses): ~56 unknowns and a few dozen inequalities per frame, where it takes tens of us.
+The QP (:mod:`topoik_robot.qp`) has ~56 unknowns and a few dozen inequalities per step, of
+which a handful are active: an active set on the Cholesky factor solves most steps, DAQP
+the rest.
 """
 
 from __future__ import annotations
@@ -31,24 +32,22 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-import daqp
 import mujoco
 import numpy as np
 
 from .kinematics import Kinematics
+from .qp import solve_qp
 
 if TYPE_CHECKING:
     from .contacts import ContactConstraints, ContactRows
-
-_INF = 1e30  # DAQP's "no bound"
-
 
 @dataclass
 class RefineResult:
     """The outcome of :meth:`FullSpaceRefinement.solve`.
 
-    ``qpos`` (nq,) the refined posture; ``iterations`` QP solves; ``active_pairs`` names of
-    the contact pairs whose inequality is active at the end (within ``active_tol``);
+    ``qpos`` (nq,) the refined posture; ``iterations`` QP solves; ``active_geoms`` (a, 2) geom
+    ids of the contact pairs whose inequality is active at the end (within ``active_tol``),
+    named by :attr:`active_pairs`;
     ``min_distance`` the smallest signed distance of a near pair (m; ``inf`` when none is
     near); ``target_given_up``: a target was left unmet (by more than ``tolerance``)
     because a contact held it back; ``residuals`` (t,) distance to each target (m).
@@ -56,11 +55,18 @@ class RefineResult:
 
     qpos: np.ndarray
     iterations: int = 0
-    active_pairs: list[str] = field(default_factory=list)
+    active_geoms: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
+    geom_names: list[str] = field(default_factory=list, repr=False)
     min_distance: float = float("inf")
     target_given_up: bool = False
     residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     soft_contacts: bool = False  # the hard QP was infeasible; contacts were softened
+
+    @property
+    def active_pairs(self) -> list[str]:
+        """``geom1-geom2`` names of the active pairs (built when read: a diagnostic)."""
+        return [f"{self.geom_names[a]}-{self.geom_names[b]}" for a, b in self.active_geoms]
+    reverted: bool = False  # the last step ended inside something: the last clean iterate
 
 
 class FullSpaceRefinement:
@@ -71,29 +77,42 @@ class FullSpaceRefinement:
     - ``lo``, ``hi`` (nv,): bounds of each dof in the velocity space relative to zero
       (``-inf``/``inf`` for the root), radians.
     - ``iterations``: QP solves per call, up to ``max_iterations`` while a target is unmet
-      and the steps are still limited by the margin (catching up after a fast move).
+      and the steps are still limited by the margin (catching up after a fast move); it
+      stops after ``min_iterations`` once the targets are met and nothing is inside
+      anything (a projection that must settle *at* a contact asks for more).
     - ``rho``: metres of displacement that one radian of a hinge costs in the prior.
     - ``target_weight``: weight of the positional constraints relative to the prior.
     - ``trust``: largest change of one dof per iteration (rad or m).
-    - ``tolerance``: a target counts as met within this (m).
+    - ``tolerance``: a target counts as met within this (m); ``slack_tol``: a posture counts
+      as clean when no pair is more than this below its clearance (m; the linearization
+      leaves a fraction of a millimetre); ``revert_tol``: a result more than this below a
+      clearance (m) falls back to the last clean iterate, or to ``start``.
+    - ``small_step``: a step that moves no point more than this (m) is accepted on its
+      linear prediction when it meets the targets and keeps the clearances.
     - ``point_weights`` (P,): weight of each point in the prior term (default 1).
     """
 
     def __init__(self, kinematics: Kinematics, contacts: ContactConstraints | None,
                  lo: np.ndarray, hi: np.ndarray, *, iterations: int = 3, rho: float = 0.02,
-                 max_iterations: int = 10, target_weight: float = 1e3, trust: float = 0.25,
-                 tolerance: float = 1e-4,
+                 max_iterations: int = 10, min_iterations: int = 1,
+                 target_weight: float = 1e3, trust: float = 0.25,
+                 tolerance: float = 5e-4, slack_tol: float = 1e-3, revert_tol: float = 5e-3,
+                 small_step: float = 3e-3,
                  active_tol: float = 1e-4, point_weights: np.ndarray | None = None) -> None:
         self.kin = kinematics
         self.contacts = contacts
         self.nv = kinematics.nv
         self.iterations = int(iterations)
         self.max_iterations = max(int(max_iterations), self.iterations)
+        self.min_iterations = min(int(min_iterations), self.iterations)
         self.rho = float(rho)
         self.target_weight = float(target_weight)
         self.trust = float(trust)
         self.tolerance = float(tolerance)
         self.active_tol = float(active_tol)
+        self.slack_tol = float(slack_tol)
+        self.revert_tol = float(revert_tol)
+        self.small_step = float(small_step)
         self.max_point_step = 0.5 * contacts.margin if contacts is not None else np.inf
         self._lo = np.asarray(lo, dtype=float)
         self._hi = np.asarray(hi, dtype=float)
@@ -121,28 +140,37 @@ class FullSpaceRefinement:
         prior_points = kin.forward(prior)
         prior_hinges = prior[self._hinge_qpos]
         q = np.array(start, dtype=float)
+        q_start_unused = None  # the caller's start, when the refinement starts at the prior
+        prior_q = None
         rows = None
         if start_at_prior_within is not None and self.contacts is not None:
             rows = self.contacts.compute(prior)
             err_prior = np.abs(prior_points[target_idx] - target_pos).max(initial=0.0)
             err_start = np.abs(kin.forward(start)[target_idx] - target_pos).max(initial=0.0)
             if rows.min_slack >= -start_at_prior_within and err_prior <= err_start:
-                q = np.array(prior, dtype=float)
+                q = prior_q = np.array(prior, dtype=float)
+                q_start_unused = np.array(start, dtype=float)
             else:
                 rows = None
         result = RefineResult(qpos=q)
         w2 = self.target_weight ** 2
         capped = False
+        best = None  # (min slack capped at 0, qpos, rows, target error) of an iterate
         for it in range(self.max_iterations + 1):
-            points = kin.forward(q)
+            points = prior_points if (it == 0 and q is prior_q) else kin.forward(q)
             if it > 0 or rows is None:
                 rows = self.contacts.compute(q) if self.contacts is not None else None
             err = target_pos - points[target_idx]
             met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
-            clean = rows is None or rows.min_slack >= -self.active_tol
-            if (met and clean and self._at_prior(q, prior)) or it == self.max_iterations or (
-                    it >= self.iterations and (met or not capped)):
-                break  # done; or out of budget, unless a capped step is still catching up
+            clean = rows is None or rows.min_slack >= -self.slack_tol
+            slack = rows.min_slack if rows is not None else np.inf
+            if clean or best is None or slack > best[0]:
+                best = (min(slack, 0.0), q, rows, err)  # the latest clean, else least deep
+            if (met and clean and (it >= self.min_iterations or self._at_prior(q, prior))) or (
+                    it == self.max_iterations) or (
+                    it >= self.iterations and clean and (met or not capped)):
+                # done; or out of budget, unless still inside something or catching up
+                break
             jac = kin.jacobian(points)  # (P, 3, nv)
             jp = jac.reshape(-1, self.nv) * self._point_w[:, None]
             h = jp.T @ jp
@@ -167,11 +195,34 @@ class FullSpaceRefinement:
             result.iterations = it + 1
             if motion < 1e-5 and clean:  # converged: the QP no longer moves the posture
                 break
+            if motion <= self.small_step and rows is not None:
+                # A step this small is linear to well under a tenth of a millimetre: accept
+                # it on its predicted distances and residuals, without another collision pass.
+                pred = rows.moved(rows.jacobian @ dq)
+                err = err - step[target_idx]  # not capped: small_step < max_point_step
+                met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
+                if met and pred.min_slack >= -self.slack_tol:
+                    rows, clean = pred, True
+                    break
+        deep = rows is not None and rows.min_slack < -self.revert_tol
+        if deep and q_start_unused is not None:
+            rows_s = self.contacts.compute(q_start_unused)  # the caller's posture, unchanged
+            if rows_s.min_slack > best[0]:
+                pts = kin.forward(q_start_unused)
+                best = (min(rows_s.min_slack, 0.0), q_start_unused, rows_s,
+                        target_pos - pts[target_idx])
+        if deep and best[0] > rows.min_slack:
+            # A step whose linearization failed (a box turning a new corner into a chair
+            # leg) ended inside something: fall back to the last clean iterate, or to the
+            # least deep one.
+            _, q, rows, err = best
+            result.reverted = True
         result.qpos = q
         result.residuals = np.sqrt(np.einsum("ij,ij->i", err, err))
         if rows is not None and len(rows):
             active = rows.slack <= self.active_tol
-            result.active_pairs = self.contacts.pair_names(rows, active)
+            result.active_geoms = rows.geoms[active]
+            result.geom_names = self.contacts.geom_names
             result.min_distance = rows.min_distance
             result.target_given_up = bool(active.any() and result.residuals.size
                                           and result.residuals.max() > self.tolerance)
@@ -183,7 +234,8 @@ class FullSpaceRefinement:
 
     def _qp(self, h: np.ndarray, f: np.ndarray, q: np.ndarray,
             rows: ContactRows | None) -> tuple[np.ndarray, bool]:
-        """One QP step: DAQP with simple bounds (ranges, trust region) and contact rows."""
+        """One QP step (:mod:`topoik_robot.qp`): bounds from the ranges and the trust region,
+        one row per near contact pair."""
         upper = np.full(self.nv, self.trust)
         lower = -upper
         hq = q[self._hinge_qpos]
@@ -192,23 +244,8 @@ class FullSpaceRefinement:
         lower = np.minimum(lower, 0.0)  # a hinge already past its range may come back
         upper = np.maximum(upper, 0.0)
         if rows is None or not len(rows):
-            a = np.zeros((0, self.nv))
-            bu, bl = upper, lower
-        else:
-            a = rows.jacobian
-            bl = np.concatenate([lower, rows.clearance - rows.distance])
-            bu = np.concatenate([upper, np.full(len(rows), _INF)])
-        sense = np.zeros(bu.size, dtype=np.int32)
-        x, _, flag, _ = daqp.solve(h, f, a, bu, bl, sense)
-        if flag == 1:
-            return np.asarray(x), False
-        # Infeasible (e.g. a deep penetration that the trust region cannot undo in one
-        # step): contacts become soft constraints, violated as little as possible.
-        sense[self.nv:] = 8
-        x, _, flag, _ = daqp.solve(h, f, a, bu, bl, sense)
-        if flag == 1 or np.isfinite(x).all():
-            return np.asarray(x), True
-        return np.zeros(self.nv), True
+            return solve_qp(h, f, lower, upper, np.zeros((0, self.nv)), np.zeros(0))
+        return solve_qp(h, f, lower, upper, rows.jacobian, rows.clearance - rows.distance)
 
     def _integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         out = q.copy()

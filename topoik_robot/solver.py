@@ -52,12 +52,12 @@ if TYPE_CHECKING:
     from .database import MotionDatabase
 
 from .contacts import ContactConstraints
-from .errors import DatabaseError, TargetError
+from .errors import DatabaseError, SolverError, TargetError
 from .gli import GLIPlan
 from .kinematics import Kinematics
 from .latent import LatentSpace, NearestSearch, nearest_in_subset
 from .posture import pose_to_vector, right_jacobian, vector_to_pose
-from .refine import FullSpaceRefinement
+from .refine import FullSpaceRefinement, RefineResult
 
 Targets = Mapping[str, "np.ndarray | list[float] | tuple[float, float, float]"]
 
@@ -75,13 +75,13 @@ class StepResult:
     fallback: bool = False  # the damped null-space solve was used
     step_limited: bool = False
     clamped: int = 0  # hinges clamped to their range
-    active_contacts: list[str] = field(default_factory=list)  # geom pairs held at d_min
     min_distance: float = float("inf")  # smallest signed distance of a near pair, metres
     target_given_up: bool = False  # a target was left unmet because a contact held it back
     refine_iterations: int = 0  # QP solves of the full-space refinement
     _gli_change: float = 0.0
     notes: list[str] = field(default_factory=list)
     _gli_probe: tuple | None = field(default=None, repr=False)
+    _refined: RefineResult | None = field(default=None, repr=False)  # the contact step
 
     @property
     def gli_change(self) -> float:
@@ -94,6 +94,12 @@ class StepResult:
             self._gli_change = float(np.max(np.abs(curves.gli_vector(points) - gli_in)))
             self._gli_probe = None
         return self._gli_change
+
+    @property
+    def active_contacts(self) -> list[str]:
+        """Names ``geom1-geom2`` of the contact pairs held at their clearance (empty without
+        contact constraints)."""
+        return [] if self._refined is None else self._refined.active_pairs
 
     @property
     def max_residual(self) -> float:
@@ -256,10 +262,10 @@ class TopologyIK:
         for name, value, lo in (("k", k, 2), ("latent_dim", latent_dim, 1),
                                 ("iterations", iterations, 1)):
             if int(value) != value or value < lo:
-                raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+                raise SolverError(f"{name} must be an integer >= {lo}, got {value!r}")
         for name, value in (("w_t", w_t), ("w_m", w_m), ("w_s", w_s), ("max_step", max_step)):
             if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+                raise SolverError(f"{name} must be a finite number >= 0, got {value!r}")
         self.db = db
         self.character = db.character
         self.k = int(min(k, len(db)))
@@ -269,7 +275,7 @@ class TopologyIK:
         self.n_topology = int(min(n_topology or max(4 * self.k, 200), len(db)))
         self.max_step = float(max_step)
         self.tolerance = float(tolerance)
-        self.normalized = db.scene == "basic"
+        self.normalized = db.normalized
         self._kin = Kinematics(self.character.model)
         self._vectors = pose_to_vector(db.poses)
         # GLI plans over the character points themselves (derivative w.r.t. every point);
@@ -297,7 +303,7 @@ class TopologyIK:
             self._refinement = FullSpaceRefinement(
                 self._kin, ContactConstraints(db.scene, margin=margin, clearance=clearance,
                                               floor_clearance=floor_clearance),
-                lo, hi, iterations=refine_iterations, tolerance=tolerance)
+                lo, hi, iterations=refine_iterations)
         self.last_result: StepResult | None = None
         self._state: tuple[np.ndarray, np.ndarray] | None = None  # (last output, its latent)
 
@@ -391,7 +397,7 @@ class TopologyIK:
             refined = self._refinement.solve(output, current, tidx, tpos,
                                              start_at_prior_within=self.start_depth)
             current = refined.qpos
-            result.active_contacts = refined.active_pairs
+            result._refined = refined
             result.min_distance = refined.min_distance
             result.target_given_up = refined.target_given_up
             result.refine_iterations = refined.iterations
