@@ -18,9 +18,10 @@ from ..contacts import ContactConstraints, resolve_contacts
 from .errors import ServoError
 from .robot_model import ServoHumanoid
 
-DEFAULT_CLEARANCE = 0.002  # m kept between robot parts
+DEFAULT_CLEARANCE = 0.004  # m kept between robot parts: room for tick rounding and interpolation
 DEFAULT_MARGIN = 0.03  # m: pairs closer than this become constraints
 DEFAULT_MAX_DISPLACEMENT = 0.1  # m of any point: beyond it a pose is "not resolved"
+PASSES = 3  # resolutions in a row at most, each from where the last one ended
 
 
 @dataclass(frozen=True)
@@ -51,10 +52,18 @@ class SelfContactResolver:
 
     def resolve(self, angles: np.ndarray) -> tuple[np.ndarray, bool, bool, float]:
         """(angles (S,), moved, ok, displacement m) of one pose."""
-        q = self.robot.qpos_from_map(self.map, self.map.clamp(angles))
-        r = resolve_contacts(self.constraints, q, max_displacement=self.max_displacement)
-        out = self.map.clamp(self.robot.angles_from_qpos(self.map, r.qpos))
-        return out, r.moved, r.ok, r.displacement
+        q0 = self.robot.qpos_from_map(self.map, self.map.clamp(angles))
+        q, moved, disp = q0, False, 0.0
+        for _ in range(PASSES):
+            # a fresh pass re-linearizes the contacts where the last one stopped: one pass
+            # can end a fraction of a millimetre inside (a pair it moved into)
+            r = resolve_contacts(self.constraints, q, max_displacement=self.max_displacement)
+            q, moved, disp = r.qpos, moved or r.moved, disp + r.displacement
+            if r.ok:
+                break
+        ok = r.ok and disp <= self.max_displacement
+        out = self.map.clamp(self.robot.angles_from_qpos(self.map, q))
+        return out, moved, ok, disp
 
     def resolve_motion(self, angles: np.ndarray) -> ResolvedMotion:
         """Resolve every frame of (T, S) joint angles."""
