@@ -211,25 +211,7 @@ OTHER_CASES: dict[str, list[str]] = {
 
 #: Cases that fail in code this helper does not own (servo stack, ``topoik db``), with the
 #: reason seen. Strict xfails: each turns red once its fix lands, then delete the entry.
-_SERVO_PREFIX = "servo helper: servo/cli.py prints 'error: ...', not 'topoik: error: ...'"
-KNOWN_FAILING_ELSEWHERE: dict[str, str] = {
-    **{f"scenario-{v}-servo_play2": _SERVO_PREFIX + " (and wraps the scenario's message)"
-       for v in ("truncated", "flipped", "empty", "wrongtype", "nan", "nan_key")},
-    **{f"motion-{v}-servo_play1": _SERVO_PREFIX
-       for v in ("truncated", "flipped", "empty", "wrongtype", "database")},
-    "motion-nan-servo_play1": _SERVO_PREFIX + "; 'humanoid qpos has non-finite values' names "
-                              "neither the file nor the frame",
-    "motion-zero_quaternion-servo_play1": "servo helper: servo play plays a motion whose root "
-                                          "quaternion is zero (exit 0); "
-                                          "topoik_robot.motion_file.read_motion refuses it",
-    **{f"robot-{v}-servo_{c}": _SERVO_PREFIX
-       for v in ("truncated", "flipped", "empty", "wrongtype", "nan")
-       for c in ("play0", "scan1")},
-    "servo_play_missing_port": _SERVO_PREFIX + "; no 'use --port mock' hint",
-    "servo_scan_missing_port": _SERVO_PREFIX + "; no 'use --port mock' hint",
-    "servo_play_missing_motion": _SERVO_PREFIX,
-    "servo_play_missing_robot": _SERVO_PREFIX,
-}
+KNOWN_FAILING_ELSEWHERE: dict[str, str] = {}
 
 
 def _cases() -> list:

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from topoik_robot._resources import data_path
+from topoik_robot.errors import TopoIKError
 from topoik_robot.servo.cli import add_subcommands, load_motion
-from topoik_robot.servo.errors import ServoError
 
 pytest.importorskip("dynamixel_sdk")
 
@@ -87,9 +87,12 @@ def test_play_rejects_bad_inputs(tmp_path, motion, capsys):
     np.savez(tmp_path / "nokey.npz", poses=np.zeros((2, 3)))
     code, _, err = run(["servo", "play", str(tmp_path / "nokey.npz"), "--port", "mock"], capsys)
     assert code == 1 and "no 'qpos'" in err
-    np.savez(tmp_path / "narrow.npz", qpos=np.zeros((2, 9)))
+    narrow = np.zeros((2, 9))
+    narrow[:, 3] = 1.0  # a unit root quaternion, but far fewer joints than the humanoid
+    np.savez(tmp_path / "narrow.npz", qpos=narrow)
     code, _, err = run(["servo", "play", str(tmp_path / "narrow.npz"), "--port", "mock"], capsys)
     assert code == 1 and "nq" in err
+    assert err.startswith("topoik: error: ")
     code, _, err = run(["servo", "play", str(motion), "--port", "/dev/no-such-tty"], capsys)
     assert code == 1 and "/dev/no-such-tty: no such port; use --port mock for a dry run" in err
     bad_map = tmp_path / "bad.toml"
@@ -101,10 +104,12 @@ def test_play_rejects_bad_inputs(tmp_path, motion, capsys):
 
 
 def test_load_motion_fps(tmp_path):
-    np.savez(tmp_path / "a.npz", qpos=np.zeros((4, 3)))
+    q = np.zeros((4, 7))
+    q[:, 3] = 1.0
+    np.savez(tmp_path / "a.npz", qpos=q)
     assert load_motion(tmp_path / "a.npz")[1] == 30.0
     assert load_motion(tmp_path / "a.npz", fps=120.0)[1] == 120.0
-    with pytest.raises(ServoError, match="not found"):
+    with pytest.raises(TopoIKError, match="not found"):
         load_motion(tmp_path / "missing.npz")
 
 

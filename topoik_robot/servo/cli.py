@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TopoIKError
+from ..errors import TopoIKError, error_line
 from .errors import ServoError
 from .guard import DEFAULT_COLLISION_TOLERANCE
 
@@ -131,19 +131,17 @@ def add_subcommands(subparsers) -> None:
 
 
 # ---------------------------------------------------------------------- helpers
-def _err(msg: str) -> None:
-    print(f"error: {msg}", file=sys.stderr)
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
+def _err(msg: object) -> None:
+    print(error_line(msg), file=sys.stderr)
 
 
 def load_motion(path: str | Path, fps: float | None = None) -> tuple[np.ndarray, float]:
     """(qpos (T, nq), fps) from a MOTION.npz, or from a SCENARIO.toml (or a packaged
     scenario name): the scenario is run with the topology-aware solver and its synthesized
-    motion is played. A damaged or non-finite file is a :class:`ServoError` naming it (and
-    the first bad frame)."""
+    motion is played. A damaged or non-finite file is a
+    :class:`~topoik_robot.errors.MotionError` naming it (and the first bad frame)."""
+    from ..motion_file import read_motion
+
     p = Path(path)
     if p.suffix.lower() == ".toml" or (p.suffix == "" and not p.parent.parts
                                         and not p.exists()):
@@ -151,40 +149,18 @@ def load_motion(path: str | Path, fps: float | None = None) -> tuple[np.ndarray,
     if p.suffix.lower() != ".npz":
         raise ServoError(f"{p}: expected a MOTION.npz (key 'qpos'), a SCENARIO.toml or a "
                          f"packaged scenario name")
-    if not p.is_file():
-        raise ServoError(f"motion file not found: {p}")
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            if "qpos" not in z:
-                raise ServoError(f"{p}: no 'qpos' array (keys: {', '.join(z.files) or 'none'})")
-            qpos = np.asarray(z["qpos"], dtype=float)
-            file_fps = float(np.asarray(z["fps"], dtype=float).reshape(())) if "fps" in z else None
-    except ServoError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - BadZipFile, zlib.error, EOFError, ValueError...
-        raise ServoError(f"{p}: not a readable motion .npz (damaged or truncated?): "
-                         f"{type(exc).__name__}: {_one_line(exc)}") from None
-    if qpos.ndim != 2 or qpos.shape[0] == 0:
-        raise ServoError(f"{p}: 'qpos' must have shape (T, nq), got {qpos.shape}")
-    bad = np.flatnonzero(~np.all(np.isfinite(qpos), axis=1))
-    if bad.size:
-        raise ServoError(f"{p}: frame {int(bad[0])} of 'qpos' has non-finite values "
-                         f"({bad.size} bad frame(s))")
-    rate = fps if fps is not None else (file_fps if file_fps is not None else DEFAULT_FPS)
+    motion = read_motion(p)
+    rate = fps if fps is not None else motion.fps
     if not (np.isfinite(rate) and rate > 0):
         raise ServoError(f"{p}: fps must be positive, got {rate}")
-    return qpos, float(rate)
+    return motion.qpos, float(rate)
 
 
 def _scenario_motion(path: Path, fps: float | None) -> tuple[np.ndarray, float]:
-    from ..errors import TopoIKError
     from ..scenario import load_scenario, resolve_scenario_path, run_scenario
 
-    try:
-        scenario = load_scenario(resolve_scenario_path(path))
-        run = run_scenario(scenario, methods=("topology",))
-    except TopoIKError as exc:
-        raise ServoError(f"{path}: cannot run the scenario: {exc}") from exc
+    scenario = load_scenario(resolve_scenario_path(path))  # its errors name the file
+    run = run_scenario(scenario, methods=("topology",))
     return run.runs["topology"].qpos, float(fps if fps is not None else scenario.fps)
 
 
@@ -326,7 +302,7 @@ def _on_bus(args: argparse.Namespace, body, finish=None) -> int:
         print("interrupted: torque off", file=sys.stderr)
         return 130
     except TopoIKError as exc:
-        _err(_one_line(exc))
+        _err(exc)
         return 1
     finally:
         if session.drv is not None:
@@ -479,5 +455,5 @@ def cmd_scan(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         return 130
     except (TopoIKError, ServoError) as exc:
-        _err(_one_line(exc))
+        _err(exc)
         return 1

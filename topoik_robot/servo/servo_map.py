@@ -216,6 +216,9 @@ class ServoMap:
             text = p.read_text(encoding="utf-8")
         except OSError as exc:
             raise ServoMapError(f"cannot read servo map {p}: {exc}") from exc
+        except UnicodeDecodeError:
+            raise ServoMapError(f"{p}: not a servo map (TOML text): the file is not UTF-8 "
+                                f"text (damaged, or another format)") from None
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
