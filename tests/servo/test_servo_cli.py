@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from topoik_robot._resources import data_path
+from topoik_robot.errors import TopoIKError
 from topoik_robot.servo.cli import add_subcommands, load_motion
-from topoik_robot.servo.errors import ServoError
 
 pytest.importorskip("dynamixel_sdk")
 
@@ -58,15 +58,22 @@ def test_play_dry_run_on_the_emulator(motion, capsys):
     assert "dry run" in out and "settled" in out
 
 
-def test_play_refuses_self_penetrating_poses(tmp_path, capsys):
-    ch = character()
-    q = np.repeat(ch.standing_pose()[None], 5, axis=0)
-    q[:, ch.hinge_qpos[ch.joint_index("rradius_rx")]] = np.radians(110)  # forearm into torso
+def test_self_contact_is_resolved_or_refused_before_torque(tmp_path, capsys):
+    db = pytest.importorskip("topoik_robot.database").MotionDatabase.default("basic")
+    # basic records 29 (forearm into the torso) and 37 (forearms crossed) retarget into
+    # self-contact on the servo model
+    q = np.repeat(db.poses[[29, 37]], 3, axis=0)
     path = tmp_path / "hug.npz"
     np.savez(path, qpos=q)
+    # by default the robot's self-contact is resolved on the servo model, then played
     code, out, err = run(["servo", "play", str(path), "--port", "mock"], capsys)
-    assert code == 1
-    assert "self-penetrate" in err and "r_forearm" in err and "--allow-collisions" in err
+    assert code == 0, err
+    assert "self-contact resolved in 6 of 6 frames" in out
+    # without the resolution the guard refuses it before torque goes on
+    code, out, err = run(["servo", "play", str(path), "--port", "mock", "--no-resolve"], capsys)
+    assert code == 1 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert "self-penetrates" in err and "forearm" in err
+    assert "safe start" not in out  # refused while planning
     code, out, err = run(["servo", "play", str(path), "--port", "mock", "--allow-collisions"],
                          capsys)
     assert code == 0 and "warning" in err
@@ -80,11 +87,14 @@ def test_play_rejects_bad_inputs(tmp_path, motion, capsys):
     np.savez(tmp_path / "nokey.npz", poses=np.zeros((2, 3)))
     code, _, err = run(["servo", "play", str(tmp_path / "nokey.npz"), "--port", "mock"], capsys)
     assert code == 1 and "no 'qpos'" in err
-    np.savez(tmp_path / "narrow.npz", qpos=np.zeros((2, 9)))
+    narrow = np.zeros((2, 9))
+    narrow[:, 3] = 1.0  # a unit root quaternion, but far fewer joints than the humanoid
+    np.savez(tmp_path / "narrow.npz", qpos=narrow)
     code, _, err = run(["servo", "play", str(tmp_path / "narrow.npz"), "--port", "mock"], capsys)
     assert code == 1 and "nq" in err
+    assert err.startswith("topoik: error: ")
     code, _, err = run(["servo", "play", str(motion), "--port", "/dev/no-such-tty"], capsys)
-    assert code == 1 and "cannot open servo port /dev/no-such-tty" in err
+    assert code == 1 and "/dev/no-such-tty: no such port; use --port mock for a dry run" in err
     bad_map = tmp_path / "bad.toml"
     text = data_path("hardware", "op3.toml").read_text()
     bad_map.write_text(text.replace("id = 5\n", "id = 3\n"))
@@ -94,10 +104,12 @@ def test_play_rejects_bad_inputs(tmp_path, motion, capsys):
 
 
 def test_load_motion_fps(tmp_path):
-    np.savez(tmp_path / "a.npz", qpos=np.zeros((4, 3)))
+    q = np.zeros((4, 7))
+    q[:, 3] = 1.0
+    np.savez(tmp_path / "a.npz", qpos=q)
     assert load_motion(tmp_path / "a.npz")[1] == 30.0
     assert load_motion(tmp_path / "a.npz", fps=120.0)[1] == 120.0
-    with pytest.raises(ServoError, match="not found"):
+    with pytest.raises(TopoIKError, match="not found"):
         load_motion(tmp_path / "missing.npz")
 
 
