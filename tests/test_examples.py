@@ -42,3 +42,12 @@ def test_audit_motion_finds_the_penetrations(tmp_path):
 def test_every_example_has_a_docstring_with_its_command(script):
     text = (EXAMPLES / script).read_text()
     assert text.startswith('"""') and f"python examples/{script}" in text
+
+
+def test_servo_dry_run_exports_every_servo(tmp_path):
+    out = _run("servo_dry_run.py", "--out", str(tmp_path / "ticks.csv"), cwd=tmp_path)
+    assert "20 servo columns" in out
+    rows = (tmp_path / "ticks.csv").read_text().splitlines()
+    assert rows[0].startswith("time_s,") and len(rows) > 100
+    ticks = [int(v) for v in rows[-1].split(",")[1:]]
+    assert all(0 <= t <= 4095 for t in ticks)
