@@ -50,7 +50,8 @@ class _Parser(argparse.ArgumentParser):
     """argparse with one-line usage errors in the project's error format (exit status 2)."""
 
     def error(self, message: str):  # type: ignore[override]
-        sys.stderr.write(error_line(f"{self.prog}: {message} (see {self.prog} --help)") + "\n")
+        where = self.prog.split(" ", 1)[1] + ": " if " " in self.prog else ""  # the subcommand
+        sys.stderr.write(error_line(f"{where}{message} (see {self.prog} --help)") + "\n")
         sys.exit(2)
 
 
