@@ -114,9 +114,9 @@ def test_label_names_the_depth_and_the_path_is_drawn(setup):
     q = _crossed_legs(ch)
     rep = audit.check(q)
     depth = round(1000 * rep.max_depth)
-    assert render.method_label("kinematic", rep) == f"CH05 baseline, max penetration {depth} mm"
+    assert render.method_label("kinematic", rep) == f"CH05 + contacts, max penetration {depth} mm"
     assert render.method_label("topology", audit.check(ch.standing_pose())) == \
-        "topology-aware (ours)"
+        "topology-aware + contacts (ours)"
     path = np.array([ch.site_position(q, "rhand") + [0.3, -0.3 + 0.02 * i, 0.0] for i in range(30)])
     plain = rdr.render(q)
     drawn = rdr.render(q, paths=[path])

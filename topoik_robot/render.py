@@ -38,8 +38,8 @@ COLLISION_RGBA = (0.95, 0.05, 0.05, 1.0)
 TARGET_RGBA = (0.1, 0.85, 0.2, 0.85)
 PATH_RGBA = (0.1, 0.7, 0.2, 0.9)
 PATH_RADIUS = 0.006  # m: the drawn target path
-METHOD_LABELS = {"topology": "topology-aware (ours)", "kinematic": "CH05 baseline",
-                 "topology-paper": "topology-aware, paper", "kinematic-paper": "CH05, paper"}
+METHOD_LABELS = {"topology": "topology-aware + contacts (ours)", "kinematic": "CH05 + contacts",
+                 "topology-paper": "topology-aware, as published", "kinematic-paper": "CH05, as published"}
 
 
 @dataclass
@@ -336,7 +336,7 @@ def render_comparison(renderer: SceneRenderer, poses: Mapping[str, np.ndarray],
 
 def method_label(method: str, report: AuditReport | None = None) -> str:
     """A picture's label: the method, and its max penetration when there is one
-    ("CH05 baseline, max penetration 53 mm")."""
+    ("CH05, as published, max penetration 53 mm")."""
     depth = (f", max penetration {1000 * report.max_depth:.0f} mm"
              if report is not None and not report.ok else "")
     return METHOD_LABELS.get(method, method) + depth
