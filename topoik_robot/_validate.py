@@ -1,10 +1,13 @@
-"""Input validation shared by the modules that take poses: typed errors, never numpy ones."""
+"""Input validation shared by the modules that take poses or text files: typed errors,
+never numpy or codec ones."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from .errors import PoseError
+from .errors import PoseError, TopoIKError
 
 #: Where the root free joint's quaternion (w x y z) sits in a pose.
 ROOT_QUAT = slice(3, 7)
@@ -40,3 +43,15 @@ def as_poses(value: object, nq: int, *, batch: bool = False, what: str = "pose")
             raise PoseError(f"{what} has a zero root quaternion qpos[3:7]{of} (norm "
                             f"{norms[i]:.3g}); it must be a rotation (w x y z), e.g. 1 0 0 0")
     return q
+
+
+def read_text(path: Path, error: type[TopoIKError], noun: str, hint: str = "") -> str:
+    """The UTF-8 text of ``path``; ``error`` naming the file and the ``noun`` it should be
+    (e.g. "servo map") when it cannot be read or is not text; ``hint`` ends that message."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise error(f"cannot read {noun} {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a {noun} (TOML text): it is not UTF-8 text (damaged, or "
+                    f"another format){hint}") from None

@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from .._resources import data_path
+from .._validate import read_text
 from ..character import Character
 from ..errors import ScenarioError
 from ..scenes import SCENES
@@ -230,13 +231,7 @@ def resolve_scenario_path(name: str | Path) -> Path:
 def load_scenario(path: str | Path, character: Character | None = None) -> Scenario:
     """Parse and validate a scenario TOML file."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario file {path}: {exc}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: not a scenario (TOML text): it is not UTF-8 text; a "
-                            "motion .npz is audited with --scene") from None
+    text = read_text(path, ScenarioError, "scenario", "; a motion .npz is audited with --scene")
     return parse_scenario(text, path, character)
 
 

@@ -57,6 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from .._resources import data_path
+from .._validate import read_text
 from ..errors import ModelError
 from .control_table import SERVO_MODELS, ServoModel
 from .errors import ServoMapError
@@ -212,13 +213,7 @@ class ServoMap:
         (default: those of the MJCF named by ``[robot] model``).
         """
         p = Path(path) if path is not None else data_path("hardware", "op3.toml")
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ServoMapError(f"cannot read servo map {p}: {exc}") from exc
-        except UnicodeDecodeError:
-            raise ServoMapError(f"{p}: not a servo map (TOML text): the file is not UTF-8 "
-                                f"text (damaged, or another format)") from None
+        text = read_text(p, ServoMapError, "servo map")
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
