@@ -125,8 +125,8 @@
                     <joint name="lwrist_ry" axis="0 -1 0" range="-180 95"/>
                     <geom name="lwrist_wrist" class="body" type="capsule" size="0.022" fromto="0 0 0 0 0.0771 0"/> <!-- r 22 mm = 79% of real 28 mm -->
                     <body name="lhand" pos="0 0.0963 0">
-                      <joint name="lhand_rz" axis="0 0 1" range="-55 80"/>
-                      <joint name="lhand_rx" axis="-1 0 0" range="-100 100"/>
+                      <joint name="lhand_rz" axis="0 0 1" range="-45 45"/>
+                      <joint name="lhand_rx" axis="-1 0 0" range="-80 80"/>
                       <geom name="lhand_palm" type="box" pos="0 0.055 0" size="0.04 0.05 0.011"/> <!-- palm + proximal fingers 100 mm; hand breadth 89 mm -->
                       <site name="lhand" pos="0 0.09 0"/>
                     </body>
@@ -150,8 +150,8 @@
                     <joint name="rwrist_ry" axis="0 1 0" range="-180 115"/>
                     <geom name="rwrist_wrist" class="body" type="capsule" size="0.022" fromto="0 0 0 0 -0.0769 0"/> <!-- r 22 mm = 79% of real 28 mm -->
                     <body name="rhand" pos="0 -0.0962 0">
-                      <joint name="rhand_rz" axis="0 0 1" range="-65 125"/>
-                      <joint name="rhand_rx" axis="1 0 0" range="-100 100"/>
+                      <joint name="rhand_rz" axis="0 0 1" range="-45 45"/>
+                      <joint name="rhand_rx" axis="1 0 0" range="-80 80"/>
                       <geom name="rhand_palm" type="box" pos="0 -0.055 0" size="0.04 0.05 0.011"/> <!-- palm + proximal fingers 100 mm; hand breadth 89 mm -->
                       <site name="rhand" pos="0 -0.09 0"/>
                     </body>

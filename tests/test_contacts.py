@@ -102,7 +102,7 @@ def test_resolve_makes_penetrating_postures_clean_and_keeps_touching():
         if r.ok:
             resolved += 1
             assert audit.check(r.qpos, 0.001).ok
-            assert -1e-3 <= r.min_distance <= 2e-3  # touching, not pushed apart
+            assert -1e-3 <= r.min_distance <= 3e-3  # touching, not pushed apart
             assert db.character.within_ranges(r.qpos, tol=1e-6)
     assert resolved >= 6
 

@@ -52,10 +52,13 @@ RANGES = {
     "thorax": [(-30, 55), (-40, 40), (-40, 40)], "lowerneck": [(-35, 55), (-40, 40), (-45, 40)],
     "upperneck": [(-35, 55), (-40, 40), (-40, 60)], "head": [(-30, 55), (-40, 40), (-40, 45)],
     "lclavicle": [(-30, 20), (-15, 30)], "lhumerus": [(-105, 110), (-100, 100), (-100, 130)],
-    "lradius": [(-10, 170)], "lwrist": [(-180, 95)], "lhand": [(-100, 100), (-55, 80)],
+    "lradius": [(-10, 170)], "lwrist": [(-180, 95)], "lhand": [(-80, 80), (-45, 45)],
     "rclavicle": [(-20, 30), (-30, 15)], "rhumerus": [(-100, 115), (-150, 100), (-130, 100)],
-    "rradius": [(-10, 170)], "rwrist": [(-180, 115)], "rhand": [(-100, 100), (-65, 125)],
+    "rradius": [(-10, 170)], "rwrist": [(-180, 115)], "rhand": [(-80, 80), (-45, 45)],
 }
+# The hands are the exception: the data's percentiles reach 112 degrees of side bend
+# (hand_rz, marker error at the fingers), which looked unnatural in the chair scenes, so
+# they keep the ASF's +-45 degrees of side bend and about +-80 of flexion and extension.
 
 # Real segment radii (m) = circumference / 2 pi, ANSUR II male means (Gordon et al. 2014,
 # "2012 Anthropometric Survey of U.S. Army Personnel"; close to Armstrong 1988's

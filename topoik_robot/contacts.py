@@ -124,6 +124,7 @@ class ContactConstraints:
                                | mujoco.mjtDisableBit.mjDSBL_MIDPHASE)
         self.model = m
         self.data = mujoco.MjData(m)
+        self._kinematics: Kinematics | None = None
         self.margin = float(margin)
         self.clearance = float(clearance)
         self.floor_clearance = float(floor_clearance)
@@ -160,6 +161,14 @@ class ContactConstraints:
         jac = d.efc_J.reshape(-1, self.nv)[con.efc_address[near]]
         return ContactRows(distance=dist[near], jacobian=jac, clearance=self._d_min[kind],
                            geoms=geoms, kind=kind)
+
+    @property
+    def kinematics(self) -> Kinematics:
+        """Points and Jacobians of this model (built once: a projection per imported frame
+        should not pay for it every time)."""
+        if self._kinematics is None:
+            self._kinematics = Kinematics(self.model)
+        return self._kinematics
 
     def pair_names(self, rows: ContactRows, which: np.ndarray | None = None) -> list[str]:
         """``geom1-geom2`` names of the rows (all, or those selected by ``which``)."""
@@ -201,7 +210,7 @@ def resolve_contacts(constraints: ContactConstraints, qpos: np.ndarray, *,
     once, unchanged.
     """
     model = constraints.model
-    kin = Kinematics(model)
+    kin = constraints.kinematics
     weights = np.ones(kin.point_body.size)
     for name, w in (KEEP_DEFAULT if keep is None else keep).items():
         for i, n in enumerate(kin.point_names):

@@ -15,9 +15,11 @@ check is all they cost).
 The constraints are those of the database's scene: in ``basic`` the character's self
 contacts and the floor (a retargeted foot that went 5 cm into the floor is lifted out of
 it), in ``chair``/``ladder`` also the object. Of the points a resolution keeps close
-(:data:`topoik_robot.contacts.KEEP_DEFAULT`: root, hands, feet) the feet get no extra
-weight here: a foot in the floor has to move, and weighting it pushes the correction into
-the knees and hips (measured on CMU: median displacement 1.66 cm with, 1.47 cm without).
+(:data:`topoik_robot.contacts.KEEP_DEFAULT`: root, hands, feet) only the root keeps its
+extra weight here: a foot in the floor or a hand in a thigh has to move, and weighting it
+pushes the correction into the knees, hips and arms (measured on all of CMU ``asfamc``,
+every 4th frame: median displacement 1.50 cm with the hands weighted, 1.46 cm without,
+and 57 against 39 frames dropped; 1.66 cm with the feet weighted too).
 """
 
 from __future__ import annotations
@@ -68,7 +70,7 @@ class ImportResolver:
         if self.constraints.nq != character.nq:
             raise DatabaseError(f"scene {scene} does not hold this character (nq "
                                 f"{self.constraints.nq}, character nq {character.nq})")
-        self.keep = {**KEEP_DEFAULT, "lfoot": 1.0, "rfoot": 1.0}
+        self.keep = {**KEEP_DEFAULT, "lfoot": 1.0, "rfoot": 1.0, "lhand": 1.0, "rhand": 1.0}
         self.tolerance = float(tolerance)
         self.max_displacement = float(max_displacement)
         self.stats = ResolveStats()
