@@ -92,11 +92,6 @@ class Character:
         except KeyError:
             raise UnknownNameError(f"unknown hinge {name!r}") from None
 
-    def site_id(self, name: str) -> int:
-        if name not in self.site_names:
-            raise UnknownNameError(f"unknown site {name!r}; known: {', '.join(self.site_names)}")
-        return self.site_names.index(name)
-
     # ------------------------------------------------------------------ poses
     def default_pose(self) -> np.ndarray:
         """The rest pose ``qpos0`` (CMU rest: arms out, legs splayed), a fresh copy."""

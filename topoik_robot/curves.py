@@ -87,9 +87,6 @@ class BodyCurves:
         """GLI vector (..., 10) of character points (..., P, 3)."""
         return self.plan.value(self.vertices(points))
 
-    def definition(self) -> dict[str, list[str]]:
-        return {c: list(BODY_CURVES[c]) for c in self.names}
-
 
 def object_curves(model: mujoco.MjModel) -> dict[str, list[np.ndarray]]:
     """Object curves defined by sites ``<object>_curve<K>_<I>``: {object: [curve (V, 3)]}.

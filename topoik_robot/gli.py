@@ -213,12 +213,10 @@ class GLIPlan:
         cells: dict[tuple[int, int, int], int] = {}  # (pair, p, q) -> cell r_q - r_p
         slots: dict[tuple[int, int], int] = {}  # (pair, segment) -> slot
         cell_rows, slot_rows, seg_rows, owner = [], [], [], []
-        self.n_segment_pairs_total = 0
         for k, (i, j) in enumerate(pairs):
             u, v = ca[i], cb[j]
             for s in range(len(u) - 1):
                 for t in range(len(v) - 1):
-                    self.n_segment_pairs_total += 1
                     a0, a1, b0, b1 = u[s], u[s + 1], v[t], v[t + 1]
                     if len({a0, a1, b0, b1}) < 4:
                         continue  # shares a point, or a zero-length segment: identically 0

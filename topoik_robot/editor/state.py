@@ -333,11 +333,6 @@ class PostureEditor:
         """The mouse button was released."""
         self.dragging = None
 
-    def move_handle(self, name: str, position: Sequence[float]) -> None:
-        """Move (and pin) a handle in one go: one undo step."""
-        self.drag(name, position)
-        self.end_drag()
-
     def set_pinned(self, name: str, pinned: bool) -> None:
         """Pin (constrain at its current position) or release (free) a handle."""
         self._check_handle(name)

@@ -43,6 +43,7 @@ collision geometry is consulted.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -147,7 +148,6 @@ class _Layout:
             raise ModelError("humanoid has no body named 'root'")
         rest = character.default_pose()
         pts = character.points(rest)
-        self.rest_points = pts
 
         def z(name: str) -> float:
             return float(pts[character.point_index(f"body:{name}"), 2])
@@ -158,14 +158,14 @@ class _Layout:
             raise ModelError(f"humanoid lacks leg bodies: {exc}") from exc
 
 
-_LAYOUTS: dict[int, _Layout] = {}
+#: One layout per live character (weak keys: a character that goes away takes its layout).
+_LAYOUTS: weakref.WeakKeyDictionary[Character, _Layout] = weakref.WeakKeyDictionary()
 
 
 def _layout(character: Character) -> _Layout:
-    key = id(character)
-    lay = _LAYOUTS.get(key)
-    if lay is None or lay.character is not character:
-        lay = _LAYOUTS[key] = _Layout(character)
+    lay = _LAYOUTS.get(character)
+    if lay is None:
+        lay = _LAYOUTS[character] = _Layout(character)
     return lay
 
 

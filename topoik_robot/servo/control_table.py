@@ -129,11 +129,6 @@ class ServoModel:
         u = int(math.ceil(abs(velocity) / self.velocity_unit - 1e-9))
         return min(max(u, 1), self.max_speed_units)
 
-    def baud_for_code(self, code: int) -> int | None:
-        if self.baud_codes:
-            return self.baud_codes.get(code)
-        return None
-
 
 _RPM = 2.0 * math.pi / 60.0
 
@@ -338,10 +333,3 @@ def baud_code(model: ServoModel, baudrate: int) -> int:
         raise ServoError(f"{model.name} does not support {baudrate} baud")
     return max(0, round(2_000_000 / baudrate) - 1)
 
-
-def get_model(name: str) -> ServoModel:
-    try:
-        return SERVO_MODELS[name]
-    except KeyError:
-        raise UnknownNameError(f"unknown servo model {name!r}; known: "
-                               f"{', '.join(SERVO_MODELS)}") from None

@@ -37,6 +37,7 @@ class MockServo:
                  baudrate: int | None = None) -> None:
         self.model = model
         self.mem = model.defaults()
+        self._has_clock = any(it.name == "realtime_tick" for it in model.items)
         self._set("id", dxl_id)
         if baudrate is not None:
             self._set("baud_rate", baud_code(model, baudrate))
@@ -145,7 +146,7 @@ class MockServo:
             moving = True
         self._set("present_position", int(round(self._pos)))
         self._set("moving", 1 if moving else 0)
-        if self.model.name == "XM430-W350":
+        if self._has_clock:  # a model with a millisecond clock item (X series)
             self._set("realtime_tick", int(t * 1000) % 32768)
 
     # ------------------------------------------------------------------ access
