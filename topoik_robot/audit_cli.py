@@ -7,10 +7,6 @@ Wired into :mod:`topoik_robot.cli` through :func:`add_subcommands`. Exit codes: 
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering on headless machines
-
 import argparse  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
