@@ -21,8 +21,9 @@ differential IK, no data) with a posture task, configuration limits and collisio
 limits between the limbs and the trunk and between the legs, 3 solves a frame (mink is in
 the ``bench`` extra; its row is skipped when it is not installed).
 
-Held-out clips: two like the database (another clip of a database subject's exercise or
-dance) and four unlike it (golf, a hop-and-stop dance, a walk, a pirouette).
+Held-out clips (split a): two like the database (another clip of a database subject's
+exercise or dance) and four unlike it (golf, a hop-and-stop dance, a walk, a pirouette).
+Split b (``--split b``) holds out five other clips and puts those six into the database.
 """
 
 from __future__ import annotations
@@ -52,6 +53,15 @@ TRAIN = ["13_29", "13_31", "13_17", "19_15", "143_35", "135_06", "02_07", "02_01
          "05_01", "06_02", "10_01", "118_01", "124_01", "64_05", "09_06"]
 HELD_LIKE = ["13_30", "93_05"]
 HELD_UNLIKE = ["64_01", "131_04", "07_05", "05_11"]
+#: Database clips and held-out clips of each split: "a" as above; "b" holds out other
+#: subjects' clips (exercises, a chicken dance, the Macarena, a kata, swordplay) and puts
+#: split a's held-out clips into the database.
+SPLITS = {
+    "a": (TRAIN, HELD_LIKE + HELD_UNLIKE),
+    "b": ([c for c in TRAIN if c not in ("13_29", "19_15", "143_35", "135_06", "02_07")]
+          + ["13_30", "93_05", "64_01", "07_05"],
+          ["13_29", "19_15", "143_35", "135_06", "02_07"]),
+}
 METHODS = ("topology", "kinematic", "topology-paper", "kinematic-paper")
 SOLVER_OPTIONS: dict = {}
 
@@ -176,8 +186,11 @@ def main() -> int:
     parser.add_argument("--frames", type=int, default=300, help="frames per held-out clip (30 fps)")
     parser.add_argument("--methods", default=",".join(METHODS) + ",mink")
     parser.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "tracking.json"))
-    parser.add_argument("--clips", default=",".join(HELD_LIKE + HELD_UNLIKE),
-                        help="held-out clips to track (comma-separated CMU names)")
+    parser.add_argument("--split", choices=sorted(SPLITS), default="a",
+                        help="which database / held-out split (default a)")
+    parser.add_argument("--clips", default=None,
+                        help="held-out clips to track (comma-separated CMU names; default: "
+                             "the split's)")
     parser.add_argument("--option", action="append", default=[],
                         help="solver option NAME=VALUE (e.g. continuity=1), for experiments")
     args = parser.parse_args()
@@ -190,8 +203,9 @@ def main() -> int:
     ch = Character()
     audit = ContactAudit("basic")
     t0 = time.perf_counter()
-    db = MotionDatabase.from_mocap([amc(n) for n in TRAIN], ch, subsample=4, progress=False)
-    print(f"database: {len(db)} postures from {len(TRAIN)} clips ({time.perf_counter() - t0:.1f} s)")
+    train, held = SPLITS[args.split]
+    db = MotionDatabase.from_mocap([amc(n) for n in train], ch, subsample=4, progress=False)
+    print(f"database: {len(db)} postures from {len(train)} clips ({time.perf_counter() - t0:.1f} s)")
     methods = args.methods.split(",")
     steppers = {}
     for name in methods:
@@ -203,7 +217,7 @@ def main() -> int:
         else:
             steppers[name] = SOLVERS[name](db, **SOLVER_OPTIONS).step
     per_clip: dict[str, dict[str, dict]] = {}
-    for clip_name in args.clips.split(","):
+    for clip_name in (args.clips.split(",") if args.clips else held):
         clip = load_clip(clip_name, ch, args.frames)
         clean = np.array([not any(p.kind != "floor" for p in audit.check(q, 0.01).penetrations)
                           for q in clip])
@@ -215,8 +229,8 @@ def main() -> int:
             print(f"  {clip_name:7s} {name:16s} pen {s['penetrating_clean_pct']:5.1f} %  eff "
                   f"{s['eff_mean_mm']:6.1f} mm (med {s['eff_median_mm']:5.2f})  joint "
                   f"{s['joint_mean_cm']:5.2f} cm  {s['ms_median']:5.2f} ms", flush=True)
-    results: dict = {"database_size": len(db), "train": TRAIN, "held_like": HELD_LIKE,
-                     "held_unlike": HELD_UNLIKE, "frames_per_clip": args.frames,
+    results: dict = {"database_size": len(db), "split": args.split, "train": train,
+                     "held_out": held, "frames_per_clip": args.frames,
                      "methods": {}, "per_clip": {}}
     print(f"\n{'method':16s} {'pen. frames':>11s} {'eff mean':>9s} {'eff med':>8s} "
           f"{'eff clean':>9s} {'joint':>7s} {'ms med':>7s} {'ms p90':>7s}")
