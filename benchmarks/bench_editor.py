@@ -1,4 +1,4 @@
-"""Frame rate of the posture editor (issue 7): the logic, and the viewer loop under Xvfb.
+"""Frame rate of the posture editor: the logic, and the viewer loop under Xvfb.
 
     PYTHONPATH=. python benchmarks/bench_editor.py [--db PATH] [--frames 300] [--viewer]
                                                    [--screenshot docs/editor.png]

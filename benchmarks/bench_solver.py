@@ -1,4 +1,4 @@
-"""Solver benchmarks: frame time, scaling and accuracy (issue: the solver).
+"""Solver benchmarks: frame time, scaling and accuracy of the four methods.
 
     python benchmarks/bench_solver.py [--quick] [--out benchmarks/results/solver.json]
 

@@ -7,6 +7,7 @@ import argparse
 import numpy as np
 import pytest
 
+from topoik_robot import Character, MotionDatabase
 from topoik_robot._resources import data_path
 from topoik_robot.errors import TopoIKError
 from topoik_robot.servo.cli import add_subcommands, load_motion
@@ -24,11 +25,7 @@ def run(argv, capsys):
 
 
 def character():
-    mod = pytest.importorskip("topoik_robot.character")
-    try:
-        return mod.Character()
-    except Exception as exc:  # noqa: BLE001
-        pytest.skip(f"humanoid not available: {exc}")
+    return Character()
 
 
 @pytest.fixture
@@ -59,7 +56,7 @@ def test_play_dry_run_on_the_emulator(motion, capsys):
 
 
 def test_self_contact_is_resolved_or_refused_before_torque(tmp_path, capsys):
-    db = pytest.importorskip("topoik_robot.database").MotionDatabase.default("basic")
+    db = MotionDatabase.default("basic")
     # basic records 29 (forearm into the torso) and 37 (forearms crossed) retarget into
     # self-contact on the servo model
     q = np.repeat(db.poses[[29, 37]], 3, axis=0)

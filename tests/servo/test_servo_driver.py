@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from topoik_robot import Character
 from topoik_robot._resources import data_path
 from topoik_robot.errors import ServoError
 from topoik_robot.servo import (
@@ -30,11 +31,7 @@ SMAP = ServoMap.load()
 
 
 def _character():
-    character = pytest.importorskip("topoik_robot.character")
-    try:
-        return character.Character()
-    except Exception as exc:  # noqa: BLE001 - the humanoid may be missing in a checkout
-        pytest.skip(f"humanoid not available: {exc}")
+    return Character()
 
 
 def synthesized_motion(ch, frames: int = 90) -> np.ndarray:

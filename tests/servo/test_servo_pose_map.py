@@ -215,7 +215,7 @@ def test_servo_humanoid_has_no_self_penetration_at_qpos0():
 
 
 def test_contact_audit_agrees_on_qpos0():
-    audit = pytest.importorskip("topoik_robot.audit")
+    from topoik_robot import audit
     report = audit.ContactAudit(data_path("models", "servo_humanoid.xml")).check(
         ROBOT.model.qpos0, tolerance=0.01)
     assert report.ok, report.penetrations
@@ -229,16 +229,6 @@ def test_soles_on_the_floor_at_qpos0():
 
 
 # ---------------------------------------------------------------------- project humanoid
-def _humanoid_available() -> bool:
-    try:
-        data_path("models", "humanoid.xml")
-        return True
-    except Exception:  # noqa: BLE001
-        return False
-
-
-needs_humanoid = pytest.mark.skipif(not _humanoid_available(),
-                                    reason="models/humanoid.xml not available")
 
 CHAINS = {"rupper": ("rshoulder.pitch", "rshoulder.roll"),
           "lupper": ("lshoulder.pitch", "lshoulder.roll"),
@@ -248,9 +238,8 @@ CHAINS = {"rupper": ("rshoulder.pitch", "rshoulder.roll"),
           "lshin": ("lhip.yaw", "lhip.roll", "lhip.pitch", "lknee.flex")}
 
 
-@needs_humanoid
 def test_humanoid_poses_retarget_to_matching_servo_directions():
-    character = pytest.importorskip("topoik_robot.character")
+    from topoik_robot import character
     ch = character.Character()
     rt = Retargeter(ch)
     rng = np.random.default_rng(7)
@@ -279,9 +268,8 @@ def test_humanoid_poses_retarget_to_matching_servo_directions():
     assert checked > 300
 
 
-@needs_humanoid
 def test_standing_pose_retargets_near_the_robot_zero_pose():
-    character = pytest.importorskip("topoik_robot.character")
+    from topoik_robot import character
     ch = character.Character()
     rt = Retargeter(ch)
     c = dict(zip(CHANNELS, np.degrees(rt.channels_of(ch.standing_pose())), strict=True))
@@ -296,11 +284,10 @@ def test_standing_pose_retargets_near_the_robot_zero_pose():
         assert c[f"r{name}"] == pytest.approx(c[f"l{name}"], abs=1.0)
 
 
-@needs_humanoid
 def test_standing_pose_ticks_hang_the_arms_and_keep_the_feet_flat():
     """Issue 13 target: sho_roll ticks within 150 of hanging (1024 / 3072), ankle roll
     within 3 deg of flat, and the pose free of self-contact on the servo model."""
-    character = pytest.importorskip("topoik_robot.character")
+    from topoik_robot import character
     ch = character.Character()
     angles = Retargeter(ch).servo_angles(SMAP, ch.standing_pose())
     ticks = dict(zip(SMAP.joint_names, SMAP.to_ticks(angles), strict=True))
@@ -315,9 +302,8 @@ def test_standing_pose_ticks_hang_the_arms_and_keep_the_feet_flat():
         assert abs(math.degrees(math.asin(R[2, 1]))) < 3
 
 
-@needs_humanoid
 def test_motion_channels_are_continuous():
-    character = pytest.importorskip("topoik_robot.character")
+    from topoik_robot import character
     ch = character.Character()
     rt = Retargeter(ch)
     q0 = ch.standing_pose()

@@ -14,7 +14,7 @@ from topoik_robot.servo import MockBus, ServoMap
 from topoik_robot.servo.cli import add_subcommands
 
 pytest.importorskip("dynamixel_sdk")
-character = pytest.importorskip("topoik_robot.character")
+from topoik_robot import character  # noqa: E402
 
 SMAP = ServoMap.load()
 

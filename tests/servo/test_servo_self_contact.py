@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from topoik_robot import character  # noqa: E402
 from topoik_robot.servo import DynamixelDriver, MockBus, Retargeter, ServoHumanoid, ServoMap
 from topoik_robot.servo.self_contact import SelfContactResolver
 
-character = pytest.importorskip("topoik_robot.character")
 database = pytest.importorskip("topoik_robot.database")
 
 SMAP = ServoMap.load()

@@ -1,4 +1,4 @@
-"""``topoik edit``: the interactive posture editor (issue 7).
+"""``topoik edit``: the interactive posture editor.
 
 Wired into :mod:`topoik_robot.cli` through :func:`add_subcommands`; also runnable as
 ``python -m topoik_robot.editor.cli edit ...``. Exit codes: 0 done, 1 bad input (a

@@ -6,13 +6,12 @@ humanoid poses (T, nq); the parsers (``read_asf``, ``read_amc``, ``read_bvh``) r
 """
 
 from .amc import AmcMotion, read_amc
-from .asf import AsfBone, AsfSkeleton, euler_matrix, read_asf
+from .asf import AsfBone, AsfSkeleton, asf_forward_kinematics, euler_matrix, read_asf
 from .bvh import BvhJoint, BvhMotion, read_bvh
 from .retarget import (
     BVH_TO_ASF,
     CMU_UNIT,
     Retargeted,
-    asf_forward_kinematics,
     retarget_amc,
     retarget_bvh,
     retarget_file,

@@ -14,10 +14,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import MotionFileError
+
+if TYPE_CHECKING:
+    from .amc import AmcMotion
 
 #: One ASF length unit is (1/0.45) inch for CMU files with ``:units length 0.45``.
 INCH = 0.0254
@@ -231,3 +235,45 @@ def read_asf(path: str | Path) -> AsfSkeleton:
         bones=bones,
         parent=parent,
     )
+
+
+def asf_forward_kinematics(
+    skeleton: AsfSkeleton, motion: AmcMotion, frames: np.ndarray | None = None
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Acclaim FK in the file's frame and units: (world rotations, bone starts, bone ends).
+
+    Each dict maps bone name -> (T, 3, 3) or (T, 3); ``"root"`` is included (its start and
+    end are the root position). ``R_bone = R_parent C M C^-1`` (see :mod:`.asf`).
+    """
+    idx = np.arange(motion.n_frames) if frames is None else np.asarray(frames)
+    root = motion.values["root"][idx]
+    order = skeleton.root_order
+    t = idx.size
+    pos = np.zeros((t, 3))
+    rang = np.zeros((t, 3))
+    for c, name in enumerate(order):
+        if name.startswith("T"):
+            pos[:, "XYZ".index(name[1])] = root[:, c]
+        else:
+            rang[:, skeleton.root_axis.index(name[1])] = root[:, c]
+    rot = {"root": euler_matrix(np.deg2rad(rang), skeleton.root_axis)}
+    start, end = {"root": pos}, {"root": pos}
+    pending = skeleton.children("root")
+    while pending:
+        name = pending.pop(0)
+        bone = skeleton.bones[name]
+        par = skeleton.parent[name]
+        local = np.broadcast_to(np.eye(3), (t, 3, 3)).copy()
+        if bone.dofs:
+            vals = motion.values[name][idx]
+            e = np.zeros((t, 3))
+            for c, d in enumerate(bone.dofs):
+                if d.startswith("r"):
+                    e[:, "xyz".index(d[1])] = vals[:, c]
+            cm = skeleton.axis_matrix(name)
+            local = cm @ euler_matrix(np.deg2rad(e), "XYZ") @ cm.T
+        rot[name] = rot[par] @ local
+        start[name] = end[par]
+        end[name] = start[name] + bone.length * (rot[name] @ bone.direction)
+        pending.extend(skeleton.children(name))
+    return rot, start, end
