@@ -2,13 +2,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from topoik_robot.posture import (
-    pose_to_vector,
-    quat_to_rotvec,
-    right_jacobian,
-    rotvec_to_quat,
-    vector_to_pose,
-)
+from topoik_robot.posture import pose_to_vector, vector_to_pose
+from topoik_robot.rotations import quat_to_rotvec, right_jacobian, rotvec_to_quat
 
 vec3 = st.tuples(*[st.floats(-1.7, 1.7)] * 3).map(np.array)  # |r| < pi: unique
 

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from topoik_robot._resources import cmu_dir
 from topoik_robot.motions import asf_forward_kinematics, read_amc, read_asf, retarget_amc
-from topoik_robot.motions.asf import euler_matrix
 from topoik_robot.motions.retarget import U, _bone_rotation, _layout, fit_hinges, wrap_degrees
+from topoik_robot.rotations import euler_matrix
 
 CMU = cmu_dir()
 

@@ -21,10 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from topoik_robot.motions.asf import read_asf  # noqa: E402
+from topoik_robot.motions.asf import read_asf
+from topoik_robot.rotations import CMU_TO_MUJOCO
 
 STATURE = 1.75  # m
-U = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # CMU (Y-up) -> MuJoCo (Z-up)
+U = CMU_TO_MUJOCO  # CMU (Y-up) -> MuJoCo (Z-up)
 
 BONES = [  # (name, parent) in ASF hierarchy order; fingers and thumbs merged into the hand
     ("lhipjoint", "root"), ("lfemur", "lhipjoint"), ("ltibia", "lfemur"), ("lfoot", "ltibia"),

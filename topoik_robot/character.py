@@ -21,6 +21,7 @@ import numpy as np
 from ._resources import data_path
 from ._validate import as_poses
 from .errors import ModelError, UnknownNameError
+from .rotations import heading, turn
 
 END_EFFECTORS = ("head", "lhand", "rhand", "lfoot", "rfoot")
 
@@ -196,7 +197,7 @@ class Character:
     # ------------------------------------------------------------------ normalization
     def heading(self, pose: np.ndarray) -> float:
         """Root rotation about the vertical axis, radians (yaw of the root's forward axis)."""
-        return float(_yaw(np.asarray(pose, dtype=float)[3:7]))
+        return float(heading(np.asarray(pose, dtype=float)[3:7]))
 
     def normalize(self, pose: np.ndarray) -> np.ndarray:
         """Remove the root's horizontal translation and its rotation about the vertical axis.
@@ -204,7 +205,7 @@ class Character:
         Works on (nq,) or (B, nq); the root height and tilt are kept.
         """
         q = np.array(pose, dtype=float, copy=True)
-        turned = _turn(q[..., 3:7], -_yaw(q[..., 3:7]))
+        turned = turn(q[..., 3:7], -heading(q[..., 3:7]))
         q[..., 3:7] = turned / np.linalg.norm(turned, axis=-1, keepdims=True)
         q[..., 0:2] = 0.0
         return q
@@ -213,7 +214,7 @@ class Character:
         """Inverse of :meth:`normalize`: rotate a pose about the vertical axis by ``yaw``
         (radians, about the world origin) and shift it horizontally by ``xy`` (metres)."""
         q = np.array(pose, dtype=float, copy=True)
-        q[3:7] = _turn(q[3:7], yaw)
+        q[3:7] = turn(q[3:7], yaw)
         cy, sy = math.cos(yaw), math.sin(yaw)
         px, py = q[0], q[1]
         q[0] = cy * px - sy * py + xy[0]
@@ -236,26 +237,6 @@ class Character:
         q = np.array(pose, dtype=float, copy=True)
         q[2] -= self.lowest_point(q)
         return q
-
-
-def _yaw(quat: np.ndarray) -> np.ndarray | float:
-    """Yaw (radians) of the forward axis of unit quaternions (..., 4) w x y z."""
-    if quat.ndim == 1:  # the per-frame path: scalar math beats array overhead
-        w, x, y, z = (float(v) for v in quat)
-        return math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
-    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
-    return np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
-
-
-def _turn(quat: np.ndarray, yaw: np.ndarray | float) -> np.ndarray:
-    """``q_z(yaw) * quat``: quaternions (..., 4) turned about the world vertical axis."""
-    if quat.ndim == 1:
-        w, x, y, z = (float(v) for v in quat)
-        c, s = math.cos(yaw / 2), math.sin(yaw / 2)
-        return np.array([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w])
-    c, s = np.cos(yaw / 2), np.sin(yaw / 2)
-    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
-    return np.stack([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w], axis=-1)
 
 
 def _geom_lowest(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:

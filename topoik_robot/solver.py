@@ -56,8 +56,9 @@ from .errors import DatabaseError, SolverError, TargetError
 from .gli import GLIPlan
 from .kinematics import Kinematics
 from .latent import LatentSpace, NearestSearch, nearest_in_subset
-from .posture import pose_to_vector, right_jacobian, vector_to_pose
+from .posture import pose_to_vector, vector_to_pose
 from .refine import FullSpaceRefinement, RefineResult
+from .rotations import right_jacobian
 
 Targets = Mapping[str, "np.ndarray | list[float] | tuple[float, float, float]"]
 

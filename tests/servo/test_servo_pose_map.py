@@ -11,15 +11,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from topoik_robot._resources import data_path
+from topoik_robot.rotations import rot_x, rot_y, rot_z
 from topoik_robot.servo import ServoHumanoid, ServoMap
 from topoik_robot.servo.pose_map import (
     CHANNEL_INDEX,
     CHANNELS,
     Retargeter,
     arm_directions,
-    rot_x,
-    rot_y,
-    rot_z,
     solve_arm,
     solve_head,
     solve_leg,

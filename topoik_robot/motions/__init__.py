@@ -6,7 +6,7 @@ humanoid poses (T, nq); the parsers (``read_asf``, ``read_amc``, ``read_bvh``) r
 """
 
 from .amc import AmcMotion, read_amc
-from .asf import AsfBone, AsfSkeleton, asf_forward_kinematics, euler_matrix, read_asf
+from .asf import AsfBone, AsfSkeleton, asf_forward_kinematics, read_asf
 from .bvh import BvhJoint, BvhMotion, read_bvh
 from .retarget import (
     BVH_TO_ASF,
@@ -20,6 +20,6 @@ from .retarget import (
 
 __all__ = [
     "AmcMotion", "AsfBone", "AsfSkeleton", "BVH_TO_ASF", "BvhJoint", "BvhMotion", "CMU_UNIT",
-    "Retargeted", "asf_forward_kinematics", "euler_matrix", "read_amc", "read_asf", "read_bvh",
+    "Retargeted", "asf_forward_kinematics", "read_amc", "read_asf", "read_bvh",
     "retarget_amc", "retarget_bvh", "retarget_file", "wrap_degrees",
 ]

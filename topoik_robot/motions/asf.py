@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import MotionFileError
+from ..rotations import euler_matrix
 
 if TYPE_CHECKING:
     from .amc import AmcMotion
@@ -63,32 +64,6 @@ class AsfSkeleton:
         """The rotation C (3, 3) of a bone's local axis frame, in the file's frame."""
         bone = self.bones[name]
         return euler_matrix(np.deg2rad(bone.axis), bone.axis_order)
-
-
-def _axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
-    """Rotations about a coordinate axis, angle (...,) radians -> (..., 3, 3)."""
-    c, s = np.cos(angle), np.sin(angle)
-    one, zero = np.ones_like(c), np.zeros_like(c)
-    if axis == "X":
-        rows = [[one, zero, zero], [zero, c, -s], [zero, s, c]]
-    elif axis == "Y":
-        rows = [[c, zero, s], [zero, one, zero], [-s, zero, c]]
-    else:
-        rows = [[c, -s, zero], [s, c, zero], [zero, zero, one]]
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
-
-
-def euler_matrix(angles: np.ndarray, order: str) -> np.ndarray:
-    """Fixed-axis Euler rotation: apply about ``order[0]`` first, then ``order[1]``, ...
-
-    ``angles`` (..., len(order)) radians, ``order`` like "XYZ" -> (..., 3, 3); for "XYZ" this
-    is ``Rz @ Ry @ Rx``, the Acclaim convention for both ``axis`` and AMC values.
-    """
-    angles = np.asarray(angles, dtype=float)
-    out = np.broadcast_to(np.eye(3), angles.shape[:-1] + (3, 3)).copy()
-    for k, ax in enumerate(order.upper()):
-        out = _axis_rotation(ax, angles[..., k]) @ out
-    return out
 
 
 def _floats(tokens: list[str], path: Path, line: int, n: int | None = None) -> np.ndarray:

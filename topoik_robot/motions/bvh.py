@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MotionFileError
-from .asf import _axis_rotation
+from ..rotations import axis_rotation
 
 _CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 
@@ -77,7 +77,7 @@ class BvhMotion:
             rot = np.broadcast_to(np.eye(3), (t, 3, 3)).copy()
             for c, name in enumerate(j.channels):
                 if name.endswith("rotation"):
-                    rot = rot @ _axis_rotation(name[0], np.deg2rad(vals[:, sl.start + c]))
+                    rot = rot @ axis_rotation(name[0], np.deg2rad(vals[:, sl.start + c]))
             out[:, k] = rot
         return out
 

@@ -38,6 +38,7 @@ from .._resources import data_path
 from ..audit import ContactAudit
 from ..character import Character
 from ..errors import UnknownNameError
+from ..rotations import euler_quat
 from ..scenes import SCENES
 from .keyframes import interpolate
 from .mirror import Mirror
@@ -55,22 +56,6 @@ Primitive = tuple[str, list[Spec], list[int]]  # name, key specs, frames per seg
 
 
 # ---------------------------------------------------------------------------- authoring
-def _quat(yaw: float, pitch: float, roll: float) -> np.ndarray:
-    """q = qz(yaw) qy(pitch) qx(roll), degrees -> (w, x, y, z)."""
-    y, p, r = np.deg2rad([yaw, pitch, roll]) / 2
-    qz = np.array([np.cos(y), 0, 0, np.sin(y)])
-    qy = np.array([np.cos(p), 0, np.sin(p), 0])
-    qx = np.array([np.cos(r), np.sin(r), 0, 0])
-    return _qmul(_qmul(qz, qy), qx)
-
-
-def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
 @dataclass
 class _Ctx:
     """Authoring context of one kind: character, IK, scene clearance, reference poses."""
@@ -115,7 +100,7 @@ class _Ctx:
         c = self.char
         q = self.stand.copy()
         q[0:3] = spec.get("root", self.stand[0:3])
-        q[3:7] = _quat(*spec.get("tilt", (0.0, 0.0, 0.0)))
+        q[3:7] = euler_quat(*spec.get("tilt", (0.0, 0.0, 0.0)))
         pitch = spec.get("tilt", (0.0, 0.0, 0.0))[1]
         for side in "lr":  # keep the thighs about vertical when the pelvis tilts
             q[self._qadr[f"{side}femur_rx"]] -= np.deg2rad(pitch)

@@ -54,12 +54,13 @@ from scipy.spatial.transform import Rotation
 
 from ..character import Character
 from ..errors import ModelError, MotionFileError
+from ..rotations import CMU_TO_MUJOCO, axis_angle_matrix, matrix_to_quat
 from .amc import AmcMotion, read_amc
 from .asf import AsfSkeleton, asf_forward_kinematics, read_asf
 from .bvh import BvhMotion, read_bvh
 
 #: CMU (x, y, z) -> MuJoCo (z, x, y).
-U = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+U = CMU_TO_MUJOCO
 #: metres per CMU length unit ((1/0.45) inch).
 CMU_UNIT = 0.0254 / 0.45
 
@@ -239,13 +240,6 @@ def _finish_angles(bone: _Bone, ang: np.ndarray, clamped: dict[str, int]) -> np.
 
 
 # ---------------------------------------------------------------------- rotation fitting
-def _axis_angle_matrix(axis: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Rotations about a fixed unit axis (3,) by angles (T,) -> (T, 3, 3)."""
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    s, c = np.sin(theta)[:, None, None], np.cos(theta)[:, None, None]
-    return np.eye(3) + s * k + (1 - c) * (k @ k)
-
-
 def _best_twist(target: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """Angle (T,) of the rotation about ``axis`` nearest (Frobenius) to targets (T, 3, 3)."""
     w = np.stack([target[:, 2, 1] - target[:, 1, 2], target[:, 0, 2] - target[:, 2, 0],
@@ -292,22 +286,15 @@ def fit_hinges(bone: _Bone, target: np.ndarray, iterations: int = 25) -> np.ndar
                 post = post @ mats[j]
             sub = np.swapaxes(pre, 1, 2) @ target @ np.swapaxes(post, 1, 2)
             ang[:, i] = _best_twist(sub, bone.axes[i])
-            mats[i] = _axis_angle_matrix(bone.axes[i], ang[:, i])
+            mats[i] = axis_angle_matrix(bone.axes[i], ang[:, i])
     return ang
 
 
 def _bone_rotation(bone: _Bone, ang: np.ndarray) -> np.ndarray:
     out = np.broadcast_to(np.eye(3), (ang.shape[0], 3, 3)).copy()
     for i in range(len(bone.dofs)):
-        out = out @ _axis_angle_matrix(bone.axes[i], ang[:, i])
+        out = out @ axis_angle_matrix(bone.axes[i], ang[:, i])
     return out
-
-
-def _quat(rot: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) -> (T, 4) quaternions w x y z with w >= 0."""
-    xyzw = Rotation.from_matrix(rot).as_quat()
-    q = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)
-    return q * np.where(q[:, :1] < 0, -1.0, 1.0)
 
 
 def _floor_shift(char: Character, q: np.ndarray) -> None:
@@ -423,11 +410,11 @@ def _arm_fk(lay: _Layout, side: str, r_clav: np.ndarray, p_sh: np.ndarray,
     for i in range(3):
         axes.append(r @ hum.axes[i])
         pivots.append(p_sh)
-        r = r @ _axis_angle_matrix(hum.axes[i], ang[:, i])
+        r = r @ axis_angle_matrix(hum.axes[i], ang[:, i])
     p_el = p_sh + r @ m.body_pos[rad.body]
     axes.append(r @ rad.axes[0])
     pivots.append(p_el)
-    r = r @ _axis_angle_matrix(rad.axes[0], ang[:, 3])
+    r = r @ axis_angle_matrix(rad.axes[0], ang[:, 3])
     p_wr = p_el + r @ m.body_pos[wri.body]
     r = r @ _bone_rotation(wri, ang[:, 4:])
     p_hand = p_wr + r @ m.body_pos[hand.body]
@@ -545,7 +532,7 @@ def retarget_amc(
     ratio = lay.leg / _asf_leg(skeleton)
     q[:, 0:3] = (tpos * skeleton.length_unit * ratio) @ U.T
     root_rot = U @ rot["root"] @ U.T
-    q[:, 3:7] = _quat(root_rot)
+    q[:, 3:7] = matrix_to_quat(root_rot)
     # hinges: a direct copy where the subject's axis frames are the humanoid's
     direct = True
     for bone in lay.bones:
@@ -641,7 +628,7 @@ def retarget_bvh(
     ratio = lay.leg / _bvh_leg(motion, unit)
     q[:, 0:3] = (motion.root_translation(idx) * unit * ratio) @ U.T
     root_rot = U @ world[:, 0] @ U.T
-    q[:, 3:7] = _quat(root_rot)
+    q[:, 3:7] = matrix_to_quat(root_rot)
     wmj = {b: U @ world[:, k] @ U.T for b, k in by_bone.items() if b != "root"}
     clamped: dict[str, int] = {}
     _from_world(lay, wmj, root_rot, clamped, q)

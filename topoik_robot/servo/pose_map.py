@@ -47,6 +47,7 @@ import mujoco
 import numpy as np
 
 from ..errors import ModelError, PoseError
+from ..rotations import rot_x, rot_y
 
 SIDES = ("r", "l")
 
@@ -90,21 +91,6 @@ def _side_sign(side: str) -> float:
     if side not in SIDES:
         raise PoseError(f"side must be 'r' or 'l', got {side!r}")
     return -1.0 if side == "r" else 1.0
-
-
-def rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 # ---------------------------------------------------------------------- analytic solvers
