@@ -145,36 +145,35 @@ class FullSpaceRefinement:
         prior_points = kin.forward(prior)
         prior_hinges = prior[self._hinge_qpos]
         q = np.array(start, dtype=float)
-        q_start_unused = None  # the caller's start, when the refinement starts at the prior
+        caller_start = None  # the caller's posture, when the refinement starts at the prior
         prior_error = float("nan")
-        prior_q = None
         rows = None
         if start_at_prior_within is not None and self.contacts is not None:
+            start_points = kin.forward(start)
+            prior_error = np.abs(prior_points[target_idx] - target_pos).max(initial=0.0)
+            start_error = np.abs(start_points[target_idx] - target_pos).max(initial=0.0)
             rows = self.contacts.compute(prior)
-            err_prior = np.abs(prior_points[target_idx] - target_pos).max(initial=0.0)
-            prior_error = err_prior
-            err_start = np.abs(kin.forward(start)[target_idx] - target_pos).max(initial=0.0)
-            if rows.min_slack >= -start_at_prior_within and err_prior <= err_start:
-                q = prior_q = np.array(prior, dtype=float)
-                q_start_unused = np.array(start, dtype=float)
+            if rows.min_slack >= -start_at_prior_within and prior_error <= start_error:
+                q, caller_start = np.array(prior, dtype=float), q
             else:
                 rows = None
-        if self.prior_scale > 0 and np.isfinite(prior_error):
-            # the data prior is trusted as far as it explains the targets: one that misses
-            # them by a lot pulls less, and the refinement stays nearer the last output
-            trust = 1.0 / (1.0 + (prior_error / self.prior_scale) ** 2)
-            prior_points = trust * prior_points + (1.0 - trust) * kin.forward(start)
-            prior_hinges = trust * prior_hinges + (1.0 - trust) * start[self._hinge_qpos]
+            if self.prior_scale > 0:
+                # the data prior is trusted as far as it explains the targets: one that
+                # misses them by a lot pulls less, and the refinement stays nearer the
+                # last output
+                trust = 1.0 / (1.0 + (prior_error / self.prior_scale) ** 2)
+                prior_points = trust * prior_points + (1.0 - trust) * start_points
+                prior_hinges = trust * prior_hinges + (1.0 - trust) * start[self._hinge_qpos]
         result = RefineResult(qpos=q, prior_error=prior_error)
         w2 = self.target_weight ** 2
         capped = False
         best = None  # (min slack capped at 0, qpos, rows, target error) of an iterate
         for it in range(self.max_iterations + 1):
-            points = prior_points if (it == 0 and q is prior_q) else kin.forward(q)
+            points = kin.forward(q)  # also the data the Jacobian below reads
             if it > 0 or rows is None:
                 rows = self.contacts.compute(q) if self.contacts is not None else None
             err = target_pos - points[target_idx]
-            met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
+            met = self._met(err)
             clean = rows is None or rows.min_slack >= -self.slack_tol
             slack = rows.min_slack if rows is not None else np.inf
             if clean or best is None or slack > best[0]:
@@ -213,17 +212,15 @@ class FullSpaceRefinement:
                 # it on its predicted distances and residuals, without another collision pass.
                 pred = rows.moved(rows.jacobian @ dq)
                 err = err - step[target_idx]  # not capped: small_step < max_point_step
-                met = not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
-                if met and pred.min_slack >= -self.slack_tol:
+                if self._met(err) and pred.min_slack >= -self.slack_tol:
                     rows, clean = pred, True
                     break
         deep = rows is not None and rows.min_slack < -self.revert_tol
-        if deep and q_start_unused is not None:
-            rows_s = self.contacts.compute(q_start_unused)  # the caller's posture, unchanged
+        if deep and caller_start is not None:
+            rows_s = self.contacts.compute(caller_start)  # the caller's posture, unchanged
             if rows_s.min_slack > best[0]:
-                pts = kin.forward(q_start_unused)
-                best = (min(rows_s.min_slack, 0.0), q_start_unused, rows_s,
-                        target_pos - pts[target_idx])
+                best = (min(rows_s.min_slack, 0.0), caller_start, rows_s,
+                        target_pos - start_points[target_idx])
         if deep and best[0] > rows.min_slack:
             # A step whose linearization failed (a box turning a new corner into a chair
             # leg) ended inside something: fall back to the last clean iterate, or to the
@@ -240,6 +237,10 @@ class FullSpaceRefinement:
             result.target_given_up = bool(active.any() and result.residuals.size
                                           and result.residuals.max() > self.tolerance)
         return result
+
+    def _met(self, err: np.ndarray) -> bool:
+        """Every target within ``tolerance``: ``err`` (t, 3) target minus position, metres."""
+        return not err.size or float(np.einsum("ij,ij->i", err, err).max()) < self.tolerance ** 2
 
     def _at_prior(self, q: np.ndarray, prior: np.ndarray) -> bool:
         """No pull left toward the prior worth another solve (hinges within 1e-3 rad)."""
