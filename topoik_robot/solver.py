@@ -129,13 +129,22 @@ def topology_term(gli_rows: np.ndarray, w_t: float) -> np.ndarray:
     return (k * k) * (gli_rows.T @ gli_rows)
 
 
-def continuity_term(pos_rows: np.ndarray, w_m: float) -> np.ndarray:
+def continuity_term(pos_rows: np.ndarray, w_m: float, translation: slice | None = None,
+                    moved: np.ndarray | None = None, share: float = 1.0) -> np.ndarray:
     """E_m (eqs. 6-8): rows ``w_m (J_pos dl + p - p_c) / POSITION_UNIT -> 0``.
 
     ``pos_rows`` = [J_pos | p - p_c], (3m, u + 1), metres; returns the Gram matrix of the
-    weighted rows as :func:`topology_term`.
+    weighted rows as :func:`topology_term`. With ``translation`` (the columns of the global
+    unknowns dx, dy) and ``share`` < 1, the whole body's horizontal translation pays only
+    that share: the change is measured in a frame that follows the rest of the translation
+    already taken, ``moved`` (2,) metres.
     """
     k = w_m / POSITION_UNIT
+    if translation is not None and share < 1.0:
+        pos_rows = pos_rows.copy()
+        pos_rows[:, translation] *= share
+        pos_rows[0::3, -1] -= (1.0 - share) * moved[0]
+        pos_rows[1::3, -1] -= (1.0 - share) * moved[1]
     return (k * k) * (pos_rows.T @ pos_rows)
 
 
@@ -379,17 +388,10 @@ class TopologyIK:
             # (G - G_c to first order in the point motion).
             pos_rows = np.concatenate((jac_l.reshape(-1, unknowns),
                                        (points - points_in).reshape(-1, 1)), axis=1)
-            if n_global and self._translation_continuity < 1.0:
-                # the continuity term charges the whole body's horizontal translation only
-                # at this fraction: tracking a walk must move everything, every frame
-                cont = pos_rows.copy()
-                k = 1.0 - self._translation_continuity
-                cont[:, n:n + 2] *= self._translation_continuity
-                cont[0::3, -1] -= k * glob[0]
-                cont[1::3, -1] -= k * glob[1]
-                gram = continuity_term(cont, self.w_m)
-            else:
-                gram = continuity_term(pos_rows, self.w_m)
+            # tracking a walk moves everything every frame: with contacts the translation
+            # pays only a share of the continuity term
+            gram = continuity_term(pos_rows, self.w_m, slice(n, n + 2) if n_global else None,
+                                   glob[:2], self._translation_continuity)
             if self.use_topology and self.w_t > 0:
                 gram += topology_term(dgli_dp @ pos_rows, self.w_t)
             q_s, g_s = style_term(latent, space.scale, self.w_s)
