@@ -3,6 +3,8 @@ never numpy or codec ones."""
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -55,3 +57,26 @@ def read_text(path: Path, error: type[TopoIKError], noun: str, hint: str = "") -
     except UnicodeDecodeError:
         raise error(f"{path}: not a {noun} (TOML text): it is not UTF-8 text (damaged, or "
                     f"another format){hint}") from None
+
+
+#: What numpy raises on a truncated, bit-flipped or foreign file.
+_DAMAGED = (OSError, ValueError, EOFError, KeyError, NotImplementedError, zipfile.BadZipFile,
+            zlib.error)
+
+
+def read_npz(path: Path, error: type[TopoIKError], noun: str) -> dict[str, np.ndarray]:
+    """Every array of the ``.npz`` archive ``path`` (no pickles); ``error`` naming the file
+    and the ``noun`` it should be (e.g. "motion") when it is missing, not an archive or
+    damaged."""
+    if not path.is_file():
+        raise error(f"{path}: no such {noun} file (not found)")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if not hasattr(z, "files"):
+                raise error(f"{path}: not a {noun} (.npz archive): a bare array")
+            return {k: z[k] for k in z.files}
+    except TopoIKError:
+        raise
+    except _DAMAGED as exc:
+        raise error(f"{path}: not a {noun} (.npz archive), or damaged: "
+                    f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None

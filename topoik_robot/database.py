@@ -34,8 +34,6 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
-import zipfile
-import zlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -46,6 +44,7 @@ from scipy.spatial import cKDTree
 
 from ._atomic import atomic_write
 from ._progress import progress as progress_bar
+from ._validate import read_npz
 from .character import Character
 from .curves import BODY_CURVES, BodyCurves, InteractionCurves, object_curves
 from .errors import DatabaseError, ModelError, MotionFileError, PoseError
@@ -504,17 +503,7 @@ class MotionDatabase:
         records count as normalized exactly when every one has its root at x = y = 0 with
         heading 0 (:func:`is_normalized`), which is how version 1 built scene "basic"."""
         path = Path(path)
-        if not path.is_file():
-            raise DatabaseError(f"{path}: no such database file")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                if not hasattr(z, "files"):
-                    raise DatabaseError(f"{path}: not a motion database (.npz): a bare array")
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error,
-                NotImplementedError) as exc:
-            raise DatabaseError(f"{path}: not a motion database (.npz) or damaged: "
-                                f"{_one_line(exc)}") from exc
+        arrays = read_npz(path, DatabaseError, "motion database")
         try:
             return cls._from_arrays(path, arrays, character or Character())
         except (TypeError, ValueError, IndexError, KeyError) as exc:

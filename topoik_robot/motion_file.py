@@ -12,19 +12,16 @@ kind of ``.npz``, a wrong shape, a non-finite value, a zero root quaternion) int
 
 from __future__ import annotations
 
-import zipfile
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ._validate import as_poses
+from ._validate import as_poses, read_npz
 from .errors import MotionError, PoseError
 
 DEFAULT_FPS = 30.0
 #: What numpy and zipfile raise on a damaged archive.
-_DAMAGED = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
 
 
 @dataclass
@@ -43,21 +40,10 @@ def read_motion(path: str | Path, nq: int | None = None) -> Motion:
     Raises :class:`MotionError` naming the file, and the frame for bad values.
     """
     p = Path(path)
-    if not p.is_file():
-        raise MotionError(f"motion file not found: {p}")
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            if not hasattr(z, "files"):
-                raise MotionError(f"{p}: not a motion archive (.npz with 'qpos')")
-            if "qpos" not in z.files:
-                raise MotionError(f"{p}: not a motion: no 'qpos' array (keys: "
-                                  f"{', '.join(z.files) or 'none'})")
-            raw = {k: z[k] for k in ("qpos", "fps", "scene") if k in z.files}
-    except MotionError:
-        raise
-    except _DAMAGED as exc:
-        raise MotionError(f"{p}: not a readable .npz archive (damaged or another format): "
-                          f"{type(exc).__name__}: {exc}") from None
+    raw = read_npz(p, MotionError, "motion")
+    if "qpos" not in raw:
+        raise MotionError(f"{p}: not a motion: no 'qpos' array (keys: "
+                          f"{', '.join(raw) or 'none'})")
     qpos = raw["qpos"]
     if qpos.dtype.kind not in "fiu" or qpos.ndim != 2 or qpos.shape[0] == 0:
         raise MotionError(f"{p}: 'qpos' must be a numeric (T, nq) array with T >= 1, got "
