@@ -125,6 +125,7 @@ class ContactConstraints:
         self.model = m
         self.data = mujoco.MjData(m)
         self._kinematics: Kinematics | None = None
+        self._projections: dict[tuple, FullSpaceRefinement] = {}
         self.margin = float(margin)
         self.clearance = float(clearance)
         self.floor_clearance = float(floor_clearance)
@@ -170,6 +171,28 @@ class ContactConstraints:
             self._kinematics = Kinematics(self.model)
         return self._kinematics
 
+    def projection(self, keep: tuple[tuple[str, float], ...], iterations: int
+                   ) -> FullSpaceRefinement:
+        """The refinement :func:`resolve_contacts` runs, for point weights ``keep`` ((name,
+        weight) pairs) and ``iterations``: built once per setting, not once per posture."""
+        key = (keep, iterations)
+        if key not in self._projections:
+            m, kin = self.model, self.kinematics
+            names = np.array(kin.point_names)
+            weights = np.ones(kin.point_body.size)
+            for name, w in keep:  # a body and its end-effector site may share a name
+                weights[names == name] = float(w)
+            lo, hi = np.full(m.nv, -np.inf), np.full(m.nv, np.inf)
+            limited = m.jnt_limited.astype(bool)
+            lo[m.jnt_dofadr[limited]] = m.jnt_range[limited, 0]
+            hi[m.jnt_dofadr[limited]] = m.jnt_range[limited, 1]
+            # several solves after the posture comes clear, so that a linear step that
+            # overshot is pulled back: touching ends touching
+            self._projections[key] = FullSpaceRefinement(
+                kin, self, lo, hi, iterations=iterations, min_iterations=3,
+                point_weights=weights)
+        return self._projections[key]
+
     def pair_names(self, rows: ContactRows, which: np.ndarray | None = None) -> list[str]:
         """``geom1-geom2`` names of the rows (all, or those selected by ``which``)."""
         g = rows.geoms if which is None else rows.geoms[which]
@@ -209,26 +232,17 @@ def resolve_contacts(constraints: ContactConstraints, qpos: np.ndarray, *,
     pair that penetrates ends at distance ~0. Postures that need no change come back at
     once, unchanged.
     """
-    model = constraints.model
-    kin = constraints.kinematics
-    weights = np.ones(kin.point_body.size)
-    for name, w in (KEEP_DEFAULT if keep is None else keep).items():
-        for i, n in enumerate(kin.point_names):
-            if n == name:
-                weights[i] = float(w)
-    lo, hi = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
-    limited = model.jnt_limited.astype(bool)
-    lo[model.jnt_dofadr[limited]] = model.jnt_range[limited, 0]
-    hi[model.jnt_dofadr[limited]] = model.jnt_range[limited, 1]
-    # several solves after the posture comes clear, so that a linear step that overshot
-    # is pulled back: touching ends touching
-    refine = FullSpaceRefinement(kin, constraints, lo, hi, iterations=iterations,
-                                 min_iterations=3, point_weights=weights)
+    refine = constraints.projection(tuple(sorted((KEEP_DEFAULT if keep is None else keep).items())),
+                                    int(iterations))
     q0 = np.asarray(qpos, dtype=float)
     result = refine.solve(q0, q0, np.zeros(0, dtype=int), np.zeros((0, 3)))
+    if result.iterations == 0:  # clean already: the refinement's own check said so
+        return ResolveResult(qpos=q0, moved=False, ok=True, displacement=0.0,
+                             min_distance=result.min_distance)
     q = result.qpos
-    rows = constraints.compute(q)
+    rows = constraints.compute(q)  # the final check is exact, not the last step's prediction
+    kin = constraints.kinematics
     displacement = float(np.linalg.norm(kin.forward(q) - kin.forward(q0), axis=1).max())
     ok = rows.min_slack >= -refine.slack_tol and displacement <= max_displacement
-    return ResolveResult(qpos=q, moved=result.iterations > 0, ok=bool(ok),
-                         displacement=displacement, min_distance=rows.min_distance)
+    return ResolveResult(qpos=q, moved=True, ok=bool(ok), displacement=displacement,
+                         min_distance=rows.min_distance)
