@@ -19,6 +19,7 @@ import numpy as np
 
 from topoik_robot.character import Character
 from topoik_robot.motions import library
+from topoik_robot.scenes import SCENES
 
 #: camera per kind: look-at point (None: the character's root), distance, azimuth, elevation
 _CAMERAS = {"basic": (None, 2.6, 150.0, -12.0), "chair": ((0.1, 0.0, 0.8), 2.7, 125.0, -15.0),
@@ -28,7 +29,7 @@ _CAMERAS = {"basic": (None, 2.6, 150.0, -12.0), "chair": ((0.1, 0.0, 0.8), 2.7, 
 def timing() -> None:
     char = Character()
     print(f"library {library.LIBRARY_VERSION}")
-    for kind in library.KINDS:
+    for kind in SCENES:
         stats: dict = {}
         cpu = time.process_time()
         q, sources, _, _ = library.generate(kind, char, stats=stats)
@@ -74,7 +75,7 @@ def main() -> None:
         timing()
         return
     os.environ.setdefault("MUJOCO_GL", "egl")
-    for kind in library.KINDS:
+    for kind in SCENES:
         print(f"wrote {contact_sheet(kind, args.sheets)}")
 
 
