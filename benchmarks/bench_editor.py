@@ -71,7 +71,7 @@ def bench_viewer(db_path: Path, seconds: float) -> dict | None:
         env = dict(os.environ, PYTHONPATH=str(REPO))
         env.pop("MUJOCO_GL", None)
         cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x960x24", sys.executable, "-m",
-               "topoik_robot.editor.cli", "edit", "--db", str(db_path), "--script",
+               "topoik_robot.cli", "edit", "--db", str(db_path), "--script",
                str(script), "--duration", str(seconds), "--out", tmp, "--summary", str(summary)]
         proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
         if proc.returncode != 0:

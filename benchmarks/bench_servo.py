@@ -93,7 +93,7 @@ def main() -> None:
         print("  " + p)
 
     if args.scenarios:
-        from topoik_robot.servo.cli import load_motion
+        from topoik_robot.cli.servo import load_motion
 
         for name in ("basic", "ladder", "chair_setup1", "chair_setup2"):
             qpos, fps = load_motion(name)

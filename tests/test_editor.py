@@ -235,30 +235,30 @@ def test_script_player_moves_and_actions(editor, tmp_path):
 
 
 def test_cli_help():
-    from topoik_robot.editor import cli as editor_cli
+    from topoik_robot.cli import main as topoik
 
     with pytest.raises(SystemExit) as exc:
-        editor_cli.main(["edit", "--help"])
+        topoik(["edit", "--help"])
     assert exc.value.code == 0
 
 
 def test_cli_without_display(monkeypatch, capsys):
-    from topoik_robot.editor import cli as editor_cli
+    from topoik_robot.cli import main as topoik
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     if not sys.platform.startswith("linux"):
         pytest.skip("display detection is Linux-only")
-    assert editor_cli.main(["edit", "--duration", "1"]) == 3
+    assert topoik(["edit", "--duration", "1"]) == 3
     assert "xvfb-run" in capsys.readouterr().err
 
 
 def test_cli_bad_script(tmp_path, capsys):
-    from topoik_robot.editor import cli as editor_cli
+    from topoik_robot.cli import main as topoik
 
     f = tmp_path / "s.toml"
     f.write_text('[[move]]\nhandle = "tail"\nto = [0, 0, 1]\n')
-    assert editor_cli.main(["edit", "--script", str(f)]) == 1
+    assert topoik(["edit", "--script", str(f)]) == 1
     assert "tail" in capsys.readouterr().err
 
 
@@ -275,7 +275,7 @@ def test_viewer_runs_script_under_xvfb(db_file, tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.run(
         ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m",
-         "topoik_robot.editor.cli", "edit", "--db", str(db_file), "--script", str(script),
+         "topoik_robot.cli", "edit", "--db", str(db_file), "--script", str(script),
          "--duration", "6", "--out", str(tmp_path), "--summary", str(summary)],
         capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stdout + proc.stderr

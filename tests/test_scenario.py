@@ -12,7 +12,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 import pytest
 
-from topoik_robot import audit_cli
+from topoik_robot.cli import audit as audit_cli
 from topoik_robot.errors import MotionError, ScenarioError, SolverError, UsageError
 from topoik_robot.scenario import (
     _line_of,

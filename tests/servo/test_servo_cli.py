@@ -10,7 +10,7 @@ import pytest
 from topoik_robot import Character, MotionDatabase
 from topoik_robot._resources import data_path
 from topoik_robot.errors import TopoIKError
-from topoik_robot.servo.cli import add_subcommands, load_motion
+from topoik_robot.cli.servo import add_subcommands, load_motion
 
 pytest.importorskip("dynamixel_sdk")
 

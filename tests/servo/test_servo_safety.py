@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from topoik_robot.servo import MockBus, ServoMap
-from topoik_robot.servo.cli import add_subcommands
+from topoik_robot.cli.servo import add_subcommands
 
 pytest.importorskip("dynamixel_sdk")
 from topoik_robot import character  # noqa: E402
@@ -162,7 +162,7 @@ def test_mock_latency_is_on_by_default_and_said(knee_bend, capsys):
 
 
 def test_torque_on_asks_on_a_terminal_unless_yes(knee_bend, monkeypatch, capsys):
-    from topoik_robot.servo import cli
+    from topoik_robot.cli import servo as cli
 
     monkeypatch.setattr(cli.sys.stdin, "isatty", lambda: True, raising=False)
     asked = []

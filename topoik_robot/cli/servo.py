@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import TopoIKError, error_line
-from .errors import ServoError
-from .guard import DEFAULT_COLLISION_TOLERANCE
+from ..servo.errors import ServoError
+from ..servo.guard import DEFAULT_COLLISION_TOLERANCE
 
 DEFAULT_FPS = 30.0
 MOCK_PORT = "mock"
@@ -197,7 +197,7 @@ def _parse_ids(text: str) -> list[int]:
 
 
 def _load_map(args: argparse.Namespace):
-    from .servo_map import ServoMap, load_robotis_offsets
+    from ..servo.servo_map import ServoMap, load_robotis_offsets
 
     smap = ServoMap.load(args.robot)
     if getattr(args, "offsets", None):
@@ -208,13 +208,13 @@ def _load_map(args: argparse.Namespace):
 def _make_port(args: argparse.Namespace, smap) -> object:
     """The bus emulator for ``--port mock`` (latency, faults), else the device path."""
     if args.port != MOCK_PORT:
-        from .driver import latency_advice, latency_timer_of
+        from ..servo.driver import latency_advice, latency_timer_of
 
         hint = latency_advice(args.port, latency_timer_of(args.port))
         if hint:
             print(f"note: {hint}")
         return args.port
-    from .emulator import MockBus, wall_clock
+    from ..servo.emulator import MockBus, wall_clock
 
     if not (np.isfinite(args.mock_latency_ms) and args.mock_latency_ms >= 0):
         raise ServoError(f"--mock-latency-ms must be >= 0, got {args.mock_latency_ms}")
@@ -259,8 +259,8 @@ def _servo_angles(smap, qpos: np.ndarray, humanoid: str | None, resolve: bool = 
                   ) -> np.ndarray:
     """Retarget (T, nq) humanoid poses to the map's joint angles (T, S), then resolve the
     robot's self-contacts on its model (when the map names one)."""
-    from .pose_map import Retargeter
-    from .self_contact import SelfContactResolver
+    from ..servo.pose_map import Retargeter
+    from ..servo.self_contact import SelfContactResolver
 
     retargeter = Retargeter(_source(humanoid))
     if qpos.shape[1] != retargeter.nq:
@@ -285,7 +285,7 @@ class _Session:
         self.drv = None
 
     def driver(self, smap, port, **kwargs):
-        from .driver import DynamixelDriver
+        from ..servo.driver import DynamixelDriver
 
         self.drv = DynamixelDriver(smap, port, retries=self.args.retries,
                                    latency_timer_ms=self.args.latency_ms, **kwargs)
@@ -313,7 +313,7 @@ def _on_bus(args: argparse.Namespace, body, finish=None) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     from .._atomic import atomic_write_text
-    from .guard import PoseGuard
+    from ..servo.guard import PoseGuard
 
     def body(session: _Session) -> int:
         smap = _load_map(args)
@@ -385,7 +385,7 @@ def cmd_read(args: argparse.Namespace) -> int:
 
 
 def cmd_reboot(args: argparse.Namespace) -> int:
-    from .control_table import describe_hardware_error
+    from ..servo.control_table import describe_hardware_error
 
     def body(session: _Session) -> None:
         smap = _load_map(args)
@@ -403,9 +403,9 @@ def cmd_reboot(args: argparse.Namespace) -> int:
 
 
 def cmd_scan(args: argparse.Namespace) -> int:
-    from .driver import scan_bus
-    from .emulator import MockBus
-    from .servo_map import ServoMap
+    from ..servo.driver import scan_bus
+    from ..servo.emulator import MockBus
+    from ..servo.servo_map import ServoMap
 
     try:
         smap = ServoMap.load(args.robot) if (args.robot or args.port == MOCK_PORT) else None

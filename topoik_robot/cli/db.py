@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DatabaseError
+from ..errors import DatabaseError
 
 _SOURCE_HELP = ("posture source: default:basic|chair|ladder (regenerate a shipped default "
                 "database from the embedded library, for developers), "
@@ -16,7 +16,7 @@ _SOURCE_HELP = ("posture source: default:basic|chair|ladder (regenerate a shippe
 
 
 def _build(args: argparse.Namespace) -> int:
-    from .database import DEFAULT, MotionDatabase, check_writable
+    from ..database import DEFAULT, MotionDatabase, check_writable
 
     kind, _, value = args.source.partition(":")
     if not value:
@@ -61,7 +61,7 @@ def _import_lines(db) -> list[str]:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .database import MotionDatabase
+    from ..database import MotionDatabase
 
     db = MotionDatabase.load(args.database)
     counts = np.bincount(db.record_source, minlength=len(db.sources))
@@ -86,8 +86,8 @@ def _info(args: argparse.Namespace) -> int:
         print(f"object GLI {db.object_gli.shape[1]} values in "
               f"[{db.object_gli.min():+.3f}, {db.object_gli.max():+.3f}]")
     if not args.no_audit:
-        from .audit import ContactAudit
-        from .scenes import SCENES
+        from ..audit import ContactAudit
+        from ..scenes import SCENES
 
         if db.scene in SCENES:
             audit = ContactAudit(db.scene)

@@ -1,7 +1,6 @@
 """``topoik edit``: the interactive posture editor.
 
-Wired into :mod:`topoik_robot.cli` through :func:`add_subcommands`; also runnable as
-``python -m topoik_robot.editor.cli edit ...``. Exit codes: 0 done, 1 bad input (a
+Wired into :mod:`topoik_robot.cli` through :func:`add_subcommands`. Exit codes: 0 done, 1 bad input (a
 :class:`~topoik_robot.errors.TopoIKError`), 3 no display / the viewer could not start.
 """
 
@@ -10,7 +9,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Sequence
 
 from ..scenes import SCENES
 
@@ -44,9 +42,9 @@ def _run(args: argparse.Namespace) -> int:
     from ..database import MotionDatabase
     from ..errors import EditorError, error_line
     from ..solver import SOLVERS
-    from .script import load_script
-    from .state import PostureEditor, check_database_fits
-    from .viewer import EditorShell, write_summary
+    from ..editor.script import load_script
+    from ..editor.state import PostureEditor, check_database_fits
+    from ..editor.viewer import EditorShell, write_summary
 
     # Everything a user can get wrong is checked before the window opens.
     script = load_script(args.script) if args.script else None
@@ -127,13 +125,3 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--summary", metavar="FILE", help="write a JSON summary of the session")
     p.set_defaults(func=_run)
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m topoik_robot.editor.cli edit ...``: the same as ``topoik edit ...``."""
-    from ..cli import main as topoik_main
-
-    return topoik_main(argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -9,20 +9,20 @@ import os
 import sys
 from collections.abc import Sequence
 
-from .errors import TopoIKError, UsageError, error_line
+from ..errors import TopoIKError, UsageError, error_line
 
 # Modules that add their own sub-commands: ``add_subcommands(subparsers)``.
 _COMMAND_MODULES = (
-    "topoik_robot.audit_cli",   # audit, demo
-    "topoik_robot.db_cli",      # db build, db info
-    "topoik_robot.editor.cli",  # edit
-    "topoik_robot.servo.cli",   # servo play, servo scan
+    "topoik_robot.cli.audit",   # audit, demo
+    "topoik_robot.cli.db",      # db build, db info
+    "topoik_robot.cli.edit",    # edit
+    "topoik_robot.cli.servo",   # servo play, servo scan
 )
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .character import END_EFFECTORS, Character
-    from .curves import BODY_CURVES
+    from ..character import END_EFFECTORS, Character
+    from ..curves import BODY_CURVES
 
     ch = Character(args.model) if args.model else Character()
     m = ch.model
@@ -61,7 +61,7 @@ def _version() -> str:
 
         return version("topoik-robot")
     except PackageNotFoundError:  # a checkout on PYTHONPATH, not installed
-        from . import __version__
+        from .. import __version__
 
         return __version__
 

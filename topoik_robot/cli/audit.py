@@ -34,9 +34,9 @@ def _progress(enabled: bool):
 
 
 def _write_table(out: Path, reports: list[dict[str, Any]]) -> None:
-    from ._atomic import atomic_write_text
-    from ._output import check_output_dir
-    from .scenario import table2
+    from .._atomic import atomic_write_text
+    from .._output import check_output_dir
+    from ..scenario import table2
 
     check_output_dir(out).mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "table2.md", "# Table 2, reproduced (plus penetration columns)\n\n"
@@ -49,7 +49,7 @@ def _run_many(paths: list[Path], out: Path | None, args: argparse.Namespace,
               nested: bool = True) -> list[dict[str, Any]]:
     """Run scenarios; results go into ``out/<scenario>/`` (``nested``) or ``out`` itself for
     a single scenario."""
-    from .scenario import run_and_write, summary_table
+    from ..scenario import run_and_write, summary_table
 
     chatty = not args.json and not args.quiet
     reports = []
@@ -76,10 +76,10 @@ def _exit_code(args: argparse.Namespace, reports: list[dict[str, Any]]) -> int:
 
 
 def _audit(args: argparse.Namespace) -> int:
-    from ._output import check_output_dir
-    from .errors import ScenarioError, UsageError
-    from .motion_file import is_motion_path
-    from .scenario import list_scenarios, resolve_methods, resolve_scenario_path, scenarios_dir, table2
+    from .._output import check_output_dir
+    from ..errors import ScenarioError, UsageError
+    from ..motion_file import is_motion_path
+    from ..scenario import list_scenarios, resolve_methods, resolve_scenario_path, scenarios_dir, table2
 
     if args.all == bool(args.scenario):
         raise UsageError("audit: give one SCENARIO file, a MOTION.npz, or --all")
@@ -114,8 +114,8 @@ def _audit(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from ._output import check_output_dir
-    from .scenario import list_scenarios, resolve_methods, table2
+    from .._output import check_output_dir
+    from ..scenario import list_scenarios, resolve_methods, table2
 
     out = check_output_dir(args.out)
     start = time.perf_counter()
