@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from topoik_robot.cli import db as db_cli
 from topoik_robot._resources import cmu_dir
+from topoik_robot.cli import db as db_cli
 from topoik_robot.database import (
     DEFAULT_THRESHOLD,
     FORMAT_VERSION,

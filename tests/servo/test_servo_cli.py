@@ -9,8 +9,8 @@ import pytest
 
 from topoik_robot import Character, MotionDatabase
 from topoik_robot._resources import data_path
-from topoik_robot.errors import TopoIKError
 from topoik_robot.cli.servo import add_subcommands, load_motion
+from topoik_robot.errors import TopoIKError
 
 pytest.importorskip("dynamixel_sdk")
 

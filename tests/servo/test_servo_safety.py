@@ -10,8 +10,8 @@ import csv
 import numpy as np
 import pytest
 
-from topoik_robot.servo import MockBus, ServoMap
 from topoik_robot.cli.servo import add_subcommands
+from topoik_robot.servo import MockBus, ServoMap
 
 pytest.importorskip("dynamixel_sdk")
 from topoik_robot import character  # noqa: E402

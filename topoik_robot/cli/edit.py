@@ -40,11 +40,11 @@ script (--script FILE, TOML), entries run in order:
 def _run(args: argparse.Namespace) -> int:
     from .._output import check_output_dir
     from ..database import MotionDatabase
-    from ..errors import EditorError, error_line
-    from ..solver import SOLVERS
     from ..editor.script import load_script
     from ..editor.state import PostureEditor, check_database_fits
     from ..editor.viewer import EditorShell, write_summary
+    from ..errors import EditorError, error_line
+    from ..solver import SOLVERS
 
     # Everything a user can get wrong is checked before the window opens.
     script = load_script(args.script) if args.script else None
