@@ -12,11 +12,11 @@ from topoik_robot._resources import cmu_dir
 from topoik_robot.cli import db as db_cli
 from topoik_robot.database import (
     DEFAULT_THRESHOLD,
-    FORMAT_VERSION,
     MotionDatabase,
     default_database_path,
     filter_indices,
 )
+from topoik_robot.database_file import FORMAT_VERSION
 from topoik_robot.errors import DatabaseError, MotionFileError
 from topoik_robot.scenes import LIBRARY_THRESHOLD, SCENES
 

@@ -21,6 +21,7 @@ import numpy as np
 from ._resources import data_path
 from ._validate import as_poses
 from .errors import ModelError, UnknownNameError
+from .kinematics import points_of
 from .rotations import heading, turn
 
 END_EFFECTORS = ("head", "lhand", "rhand", "lfoot", "rfoot")
@@ -146,20 +147,14 @@ class Character:
 
     def points(self, pose: np.ndarray) -> np.ndarray:
         """Joint positions (P, 3), metres: body origins then sites."""
-        d = self.kinematics(self.check_pose(pose))
-        return np.concatenate([d.xpos[1:], d.site_xpos])
+        return points_of(self.kinematics(self.check_pose(pose)))
 
     def points_batch(self, poses: np.ndarray) -> np.ndarray:
         """Joint positions of a batch of poses, (B, nq) -> (B, P, 3)."""
         q = self.check_poses(poses)
         out = np.empty((q.shape[0], self.n_points, 3))
-        m, d = self.model, self._data
-        nb = m.nbody - 1
         for i in range(q.shape[0]):  # mj_kinematics is the fast path; the loop is thin
-            d.qpos[:] = q[i]
-            mujoco.mj_kinematics(m, d)
-            out[i, :nb] = d.xpos[1:]
-            out[i, nb:] = d.site_xpos
+            out[i] = points_of(self.kinematics(q[i]))
         return out
 
     def site_position(self, pose: np.ndarray, name: str) -> np.ndarray:
@@ -198,6 +193,13 @@ class Character:
     def heading(self, pose: np.ndarray) -> float:
         """Root rotation about the vertical axis, radians (yaw of the root's forward axis)."""
         return float(heading(np.asarray(pose, dtype=float)[3:7]))
+
+    def is_normalized(self, poses: np.ndarray, atol: float = 1e-6) -> bool:
+        """Whether every pose (B, nq) already has its root's horizontal translation and
+        heading removed, i.e. :meth:`normalize` would not change it (``atol`` in m and in
+        quaternion units)."""
+        q = np.atleast_2d(np.asarray(poses, dtype=float))
+        return bool(q.size) and bool(np.allclose(self.normalize(q), q, rtol=0.0, atol=atol))
 
     def normalize(self, pose: np.ndarray) -> np.ndarray:
         """Remove the root's horizontal translation and its rotation about the vertical axis.

@@ -70,6 +70,7 @@ from typing import Any
 
 import numpy as np
 
+from ._cache import memoize
 from .errors import PoseError
 
 __all__ = ["GLIPlan", "gli", "gli_vector", "segment_pair_gli"]
@@ -473,16 +474,14 @@ class GLIPlan:
         return v[:, 0], j[..., 0]
 
 
-_PLAN_CACHE: dict[Any, GLIPlan] = {}
+@memoize(128)
+def _self_plan(curves: tuple[tuple[int, ...], ...]) -> GLIPlan:
+    return GLIPlan(curves)
 
 
-def _cached_plan(key: Any, make: Any) -> GLIPlan:
-    plan = _PLAN_CACHE.get(key)
-    if plan is None:
-        if len(_PLAN_CACHE) >= 128:
-            _PLAN_CACHE.clear()
-        plan = _PLAN_CACHE[key] = make()
-    return plan
+@memoize(128)
+def _two_curve_plan(va: int, vb: int) -> GLIPlan:
+    return GLIPlan([range(va)], [range(va, va + vb)])
 
 
 def gli_vector(points: Any, curves: Sequence[Sequence[int]]) -> np.ndarray:
@@ -490,22 +489,8 @@ def gli_vector(points: Any, curves: Sequence[Sequence[int]]) -> np.ndarray:
 
     Same as ``GLIPlan(curves).value(points)``; plans are cached per curves tuple.
     """
-    plan = None
-    try:  # fast path: curves given as sequences of Python ints, plan already cached
-        key = tuple(tuple(c) for c in curves)
-        if all(type(i) is int for c in key for i in c):
-            plan = _PLAN_CACHE.get(("self", key))
-    except TypeError:
-        pass
-    if plan is None:
-        checked = tuple(_check_curves(curves, "gli_vector: curves"))
-        plan = _cached_plan(("self", checked), lambda: GLIPlan(checked))
-    return plan.value(points)
-
-
-def _two_curve_plan(va: int, vb: int) -> GLIPlan:
-    return _cached_plan(("two", va, vb),
-                        lambda: GLIPlan([range(va)], [range(va, va + vb)]))
+    checked = tuple(tuple(c) for c in _check_curves(curves, "gli_vector: curves"))
+    return _self_plan(checked).value(points)
 
 
 def gli(curve_a: Any, curve_b: Any) -> float | np.ndarray:

@@ -25,6 +25,11 @@ for _c, _d, _e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
 del _c, _d, _e
 
 
+def points_of(data: mujoco.MjData) -> np.ndarray:
+    """Points (P, 3), metres, of ``data`` after a forward pass: body origins 1.., then sites."""
+    return np.concatenate([data.xpos[1:], data.site_xpos])
+
+
 def point_bodies(model: mujoco.MjModel) -> np.ndarray:
     """Body id of each point (P,): bodies 1..nbody-1, then each site's body."""
     return np.concatenate([np.arange(1, model.nbody), model.site_bodyid]).astype(int)
@@ -70,7 +75,7 @@ class Kinematics:
         d = self.data
         d.qpos[:] = pose
         mujoco.mj_kinematics(self.model, d)
-        return np.concatenate([d.xpos[1:], d.site_xpos])
+        return points_of(d)
 
     def _axes(self) -> tuple[np.ndarray, np.ndarray]:
         """World axis (nv, 3) and anchor (nv, 3) of every dof, from the last forward pass."""

@@ -16,7 +16,8 @@ _SOURCE_HELP = ("posture source: default:basic|chair|ladder (regenerate a shippe
 
 
 def _build(args: argparse.Namespace) -> int:
-    from ..database import DEFAULT, MotionDatabase, check_writable
+    from ..database import DEFAULT, MotionDatabase
+    from ..database_file import check_writable
 
     kind, _, value = args.source.partition(":")
     if not value:

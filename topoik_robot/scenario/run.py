@@ -22,18 +22,12 @@ from ..character import Character
 from ..errors import ScenarioError
 from .spec import DATABASES, DEFAULT_TOLERANCE, Scenario, _line_of
 
-_DEFAULT_DBS: dict[str, Any] = {}
-
-
 def load_database(scenario: Scenario):
     """The scenario's MotionDatabase (embedded default or .npz), checked against the scene."""
     from ..database import MotionDatabase
 
     if scenario.database in DATABASES:
-        # The embedded defaults are deterministic: build each once per process.
-        db = _DEFAULT_DBS.get(scenario.database)
-        if db is None:
-            db = _DEFAULT_DBS[scenario.database] = MotionDatabase.default(scenario.database)
+        db = MotionDatabase.default(scenario.database)  # read once per process
     else:
         db = MotionDatabase.load(scenario.database)
     db_scene = getattr(db, "scene", None)
