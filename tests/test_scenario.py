@@ -15,7 +15,6 @@ import pytest
 from topoik_robot.cli import audit as audit_cli
 from topoik_robot.errors import MotionError, ScenarioError, SolverError, UsageError
 from topoik_robot.scenario import (
-    _line_of,
     audit_motion,
     list_scenarios,
     load_scenario,
@@ -103,14 +102,6 @@ def test_malformed_scenarios_name_key_and_line(old, new, key, line):
 def test_invalid_toml_and_missing_key():
     assert "invalid TOML" in _error(GOOD + "\nfoo = [1,\n")
     assert "'scene'" in _error(GOOD.replace('scene = "basic"\n', ""))
-
-
-def test_line_of_respects_sections():
-    text = 'a = 1\n[solver]\nk = 2\n[[drag]]\njoint = "x"\n[[drag]]\njoint = "y"\n'
-    assert _line_of(text, "k", "solver") == 3
-    assert _line_of(text, "joint", "drag", 1) == 7
-    assert _line_of(text, "a") == 1
-    assert _line_of(text, "zzz") is None
 
 
 def _parser() -> argparse.ArgumentParser:

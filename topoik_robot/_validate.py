@@ -52,6 +52,8 @@ def read_text(path: Path, error: type[TopoIKError], noun: str, hint: str = "") -
     (e.g. "servo map") when it cannot be read or is not text; ``hint`` ends that message."""
     try:
         return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"cannot read {noun} {path}: file not found") from None
     except OSError as exc:
         raise error(f"cannot read {noun} {path}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:

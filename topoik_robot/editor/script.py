@@ -6,7 +6,6 @@ tests and benchmarks run the editor under Xvfb with one); see :func:`parse_scrip
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .._toml import TomlChecker, read_toml
 from ..character import END_EFFECTORS
 from ..errors import EditorError
 from ..solver import SOLVERS
@@ -47,71 +47,71 @@ class Script:
         return sum(e.frames for e in self.events)
 
 
-def _vector(value: Any, where: str) -> np.ndarray:
+def _vector(value: Any, key: str, chk: TomlChecker, index: int) -> np.ndarray:
     try:
         v = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise EditorError(f"{where}: must be 3 numbers, got {value!r}") from None
+        raise chk.fail(key, f"must be 3 numbers, got {value!r}", "move", index) from None
     if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise EditorError(f"{where}: must be 3 finite numbers, got {value!r}")
+        raise chk.fail(key, f"must be 3 finite numbers, got {value!r}", "move", index)
     return v
 
 
-def parse_script(data: Mapping[str, Any], path: str = "<script>") -> Script:
+def parse_script(data: Mapping[str, Any], path: str = "<script>", text: str = "") -> Script:
     """Validate a script's TOML data. Top level: ``record`` (bool) and ``[[move]]`` entries,
     run in order. Each entry is a move (``handle``, ``to = [x, y, z]`` world metres or
     ``by = [dx, dy, dz]``, ``frames``), a wait (only ``frames``) or an action
     (``action`` = pin | release | toggle (with ``handle``) | undo | reset | method (optional
-    ``method``) | save | record | stop | export)."""
-    unknown = set(data) - {"move", "record"}
-    if unknown:
-        raise EditorError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}; "
-                          "expected [[move]] entries and record")
+    ``method``) | save | record | stop | export). ``text``, the file's text, lets errors
+    name the line."""
+    chk = TomlChecker(text, path, EditorError)
+    chk.known_keys(data, ("move", "record"))
     record = data.get("record", False)
     if not isinstance(record, bool):
-        raise EditorError(f"{path}: record must be true or false")
+        raise chk.fail("record", "must be true or false")
     moves = data.get("move", [])
     if not isinstance(moves, list):
-        raise EditorError(f"{path}: move must be an array of tables ([[move]])")
+        raise chk.fail("move", "must be an array of tables ([[move]])")
     events = []
     for i, e in enumerate(moves):
-        where = f"{path}: move[{i}]"
+        where = f"move[{i}]"
+
+        def fail(key: str, problem: str, i: int = i, where: str = where) -> EditorError:
+            return chk.fail(f"{where}.{key}" if key else where, problem, "move", i)
+
         if not isinstance(e, Mapping):
-            raise EditorError(f"{where}: must be a table")
-        bad = set(e) - {"handle", "to", "by", "frames", "action", "method"}
-        if bad:
-            raise EditorError(f"{where}: unknown key(s) {', '.join(sorted(bad))}")
+            raise fail("", "must be a table")
+        chk.known_keys(e, ("handle", "to", "by", "frames", "action", "method"), f"{where}.",
+                       "move", i)
         frames = e.get("frames", 30 if ("to" in e or "by" in e) else 1)
         if not isinstance(frames, int) or isinstance(frames, bool) or frames < 1:
-            raise EditorError(f"{where}.frames: must be an integer >= 1, got {frames!r}")
+            raise fail("frames", f"must be an integer >= 1, got {frames!r}")
         handle = e.get("handle")
         if handle is not None and handle not in END_EFFECTORS:
-            raise EditorError(f"{where}.handle: unknown handle {handle!r}; known: "
-                              f"{', '.join(END_EFFECTORS)}")
+            raise fail("handle", f"unknown handle {handle!r}; known: {', '.join(END_EFFECTORS)}")
         if "action" in e:
             action = e["action"]
             if action not in ACTIONS:
-                raise EditorError(f"{where}.action: unknown action {action!r}; known: "
-                                  f"{', '.join(ACTIONS)}")
+                raise fail("action", f"unknown action {action!r}; known: {', '.join(ACTIONS)}")
             if action in ("pin", "release", "toggle") and handle is None:
-                raise EditorError(f"{where}: action {action!r} needs a handle")
+                raise fail("action", f"action {action!r} needs a handle")
             method = e.get("method")
             if method is not None and method not in SOLVERS:
-                raise EditorError(f"{where}.method: unknown method {method!r}")
+                raise fail("method", f"unknown method {method!r}; known: {', '.join(SOLVERS)}")
             if "to" in e or "by" in e:
-                raise EditorError(f"{where}: an action entry cannot also move (to/by)")
+                raise fail("action", "an action entry cannot also move (to/by)")
             events.append(ScriptEvent("action", frames, handle, action=action, method=method))
         elif "to" in e or "by" in e:
             if handle is None:
-                raise EditorError(f"{where}: a move needs a handle")
+                raise fail("handle", "a move needs a handle")
             if "to" in e and "by" in e:
-                raise EditorError(f"{where}: give either to or by, not both")
-            to = _vector(e["to"], f"{where}.to") if "to" in e else None
-            by = _vector(e["by"], f"{where}.by") if "by" in e else None
+                raise fail("to", "give either to or by, not both")
+            to = _vector(e["to"], f"{where}.to", chk, i) if "to" in e else None
+            by = _vector(e["by"], f"{where}.by", chk, i) if "by" in e else None
             events.append(ScriptEvent("move", frames, handle, to=to, by=by))
         else:
             if handle is not None:
-                raise EditorError(f"{where}: a handle without to/by/action")
+                raise fail("handle", "a handle without to/by/action")
             events.append(ScriptEvent("wait", frames))
     return Script(events, record, path)
 
@@ -119,17 +119,8 @@ def parse_script(data: Mapping[str, Any], path: str = "<script>") -> Script:
 def load_script(path: str | Path) -> Script:
     """Read and validate a TOML script file (see :func:`parse_script`)."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise EditorError(f"script file not found: {p}") from None
-    except OSError as exc:
-        raise EditorError(f"cannot read script file {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise EditorError(f"{p}: not a script: not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise EditorError(f"{p}: not valid TOML: {exc}") from None
-    return parse_script(data, str(p))
+    data, text = read_toml(p, EditorError, "script")
+    return parse_script(data, str(p), text)
 
 
 class ScriptPlayer:

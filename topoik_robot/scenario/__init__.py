@@ -50,7 +50,6 @@ from .spec import (
     DEFAULT_TOLERANCE,
     Drag,
     Scenario,
-    _line_of,
     list_scenarios,
     load_scenario,
     parse_scenario,
@@ -65,7 +64,7 @@ __all__ = ["DATABASES", "DEFAULT_TOLERANCE", "Drag", "METHODS",  # noqa: F822 - 
            "method_summary", "motion_label", "parse_scenario", "picture_camera",
            "resolve_methods", "resolve_scenario_path", "run_and_write", "run_scenario",
            "scenarios_dir", "start_pose", "start_record", "summary_table", "table2",
-           "target_paths", "write_outputs", "_line_of"]
+           "target_paths", "write_outputs"]
 
 
 def __getattr__(name: str):

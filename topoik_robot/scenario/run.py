@@ -17,10 +17,12 @@ from typing import Any
 
 import numpy as np
 
+from .._toml import TomlChecker
 from ..audit import ContactAudit, MotionAudit
 from ..character import Character
 from ..errors import ScenarioError
-from .spec import DATABASES, DEFAULT_TOLERANCE, Scenario, _line_of
+from .spec import DATABASES, DEFAULT_TOLERANCE, Scenario
+
 
 def load_database(scenario: Scenario):
     """The scenario's MotionDatabase (embedded default or .npz), checked against the scene."""
@@ -39,11 +41,11 @@ def load_database(scenario: Scenario):
 
 
 def _start_error(scenario: Scenario, key: str, problem: str) -> ScenarioError:
-    line = None
+    text = ""
     if scenario.path is not None and scenario.path.is_file():
-        line = _line_of(scenario.path.read_text(encoding="utf-8"), key, "start")
-    where = f"{scenario.path}:{line}" if line else f"{scenario.path}"
-    return ScenarioError(f"{where}: key 'start.{key}': {problem}")
+        text = scenario.path.read_text(encoding="utf-8")
+    return TomlChecker(text, scenario.path or "<scenario>", ScenarioError).fail(
+        f"start.{key}", problem, "start")
 
 
 def start_record(scenario: Scenario, db) -> int | None:

@@ -41,9 +41,6 @@ Every defect (unknown key, joint, scene or database; a wrong type or bad number)
 
 from __future__ import annotations
 
-import math
-import re
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -51,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from .._resources import data_path
+from .._toml import TomlChecker, parse_toml
 from .._validate import read_text
 from ..character import Character
 from ..errors import ScenarioError
@@ -126,70 +124,6 @@ class Scenario:
 
 
 # ----------------------------------------------------------------------------- parsing
-def _line_of(text: str, key: str, section: str | None = None, index: int = 0) -> int | None:
-    """Line (1-based) where ``key`` is set: in the ``index``-th ``[section]`` / ``[[section]]``
-    block when ``section`` is given (or an inline ``section = { key = ... }``), else at the
-    top level; falls back to the first line setting ``key`` anywhere, then to the block's
-    header. ``key = ""`` asks for the block itself."""
-    header = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?\s*$")
-    keypat = re.compile(rf"(^|[\s{{,.]){re.escape(key)}\s*=") if key else None
-    inline = re.compile(rf"^\s*{re.escape(section)}\s*=") if section else None
-    current, count = "", {}
-    first_any = block = None
-    for no, raw in enumerate(text.splitlines(), start=1):
-        code = raw.split("#", 1)[0]
-        m = header.match(code)
-        if m:
-            current = m.group(1).strip()
-            count[current] = count.get(current, -1) + 1
-            if section is None and key and current.split(".")[-1] == key:
-                return no
-            if section is not None and current == section and count[current] == index:
-                block = no
-            continue
-        in_block = (section is None and current == "") or (
-            section is not None and current == section and count[current] == index)
-        is_inline = inline is not None and current == "" and bool(inline.search(code))
-        if keypat is None:
-            if is_inline:
-                return no
-            continue
-        if keypat.search(code):
-            if in_block or is_inline:
-                return no
-            first_any = first_any or no
-    return first_any or block
-
-
-class _Checker:
-    """Builds ScenarioErrors that name the file, key and line."""
-
-    def __init__(self, text: str, path: Path | str) -> None:
-        self.text = text
-        self.path = path
-
-    def fail(self, key: str, problem: str, section: str | None = None, index: int = 0) -> ScenarioError:
-        search = key.split(".")[-1]
-        line = _line_of(self.text, search, section, index)
-        if line is None and section is not None:
-            line = _line_of(self.text, "", section, index)
-        where = f"{self.path}:{line}" if line is not None else f"{self.path}"
-        return ScenarioError(f"{where}: key {key!r}: {problem}")
-
-    def number(self, value: Any, key: str, *, lo: float | None = None, integer: bool = False,
-               section: str | None = None, index: int = 0, strict_lo: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"must be a number, got {value!r}", section, index)
-        if integer and (not isinstance(value, int)):
-            raise self.fail(key, f"must be an integer, got {value!r}", section, index)
-        if not math.isfinite(value):
-            raise self.fail(key, f"must be finite, got {value!r}", section, index)
-        if lo is not None and (value <= lo if strict_lo else value < lo):
-            rel = ">" if strict_lo else ">="
-            raise self.fail(key, f"must be {rel} {lo}, got {value!r}", section, index)
-        return value
-
-
 def scenarios_dir() -> Path:
     """The packaged scenario folder (``sim/scenarios``)."""
     return data_path("sim", "scenarios")
@@ -239,11 +173,8 @@ def parse_scenario(text: str, path: str | Path = "<scenario>",
                    character: Character | None = None) -> Scenario:
     """Parse and validate scenario TOML text (``path`` is used in messages and to resolve
     relative database paths)."""
-    chk = _Checker(text, path)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: invalid TOML: {exc}") from None
+    chk = TomlChecker(text, path, ScenarioError)
+    doc = parse_toml(text, path, ScenarioError)
     for key in doc:
         if key not in _TOP_KEYS:
             raise chk.fail(key, f"unknown key; known keys: {', '.join(sorted(_TOP_KEYS))}")
