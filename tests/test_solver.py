@@ -3,7 +3,7 @@ import pytest
 
 from topoik_robot import KinematicIK, MotionDatabase, TopologyIK
 from topoik_robot.errors import DatabaseError, PoseError, TargetError
-from topoik_robot.solver import solve_kkt
+from topoik_robot.qp import solve_kkt
 
 FEET_HAND = ("lfoot", "rfoot", "rhand")
 

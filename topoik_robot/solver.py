@@ -3,14 +3,10 @@
 Each frame: build the latent space around the current posture (:mod:`topoik_robot.latent`),
 then take up to ``iterations`` linearized steps. A step ``dl`` minimizes
 ``w_t E_t + w_m E_m + w_s E_s`` subject to the positional constraints (eq. 12), solved as
-the KKT system of eq. 13. Each energy term and the constraints are a small function below
-that returns its rows:
-
-- :func:`topology_term`    E_t = ||J_GLI dl + (G - G_c)||     (eqs. 4-5, change of GLI)
-- :func:`continuity_term`  E_m = ||J_pos dl + (p - p_c)||     (eqs. 6-8, change of positions)
-- :func:`style_term`       E_s = ||A (l + dl)||               (eq. 9, stay near the centre)
-- :func:`positional_constraints`  J_j dl = target_j - p_j     (eqs. 10-11)
-- :func:`solve_kkt`        eq. 13 with M of eq. 14
+the KKT system of eq. 13 (:func:`topoik_robot.qp.solve_kkt`). Each energy term and the
+constraints are a small function of :mod:`topoik_robot.terms` that returns its rows. With
+contact constraints (the default) a full-space refinement follows
+(:mod:`topoik_robot.refine`).
 
 Choices where the paper is silent or fragile (documented in the README):
 
@@ -46,7 +42,6 @@ from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.linalg import lapack
 
 if TYPE_CHECKING:
     from .database import MotionDatabase
@@ -57,8 +52,16 @@ from .gli import GLIPlan
 from .kinematics import Kinematics
 from .latent import LatentSpace, NearestSearch, nearest_in_subset
 from .posture import pose_to_vector, vector_to_pose
+from .qp import solve_kkt
 from .refine import FullSpaceRefinement, RefineResult
 from .rotations import right_jacobian
+from .terms import (
+    continuity_term,
+    joint_limit_constraints,
+    positional_constraints,
+    style_term,
+    topology_term,
+)
 
 Targets = Mapping[str, "np.ndarray | list[float] | tuple[float, float, float]"]
 
@@ -105,138 +108,6 @@ class StepResult:
     @property
     def max_residual(self) -> float:
         return max(self.residuals.values(), default=0.0)
-
-
-# ----------------------------------------------------------------------------- energy terms
-#: Units of the energy terms (the paper does not state its own): a GLI change of 0.01, a
-#: joint displacement of 2 mm and one standard deviation of the latent space each cost 1
-#: before weighting. With the paper's weights (1.0, 0.2, 1.0) these units gave the fewest
-#: penetrating frames on random short drags of the embedded database (benchmarks/
-#: bench_drags.py): with 1 cm instead of 2 mm free limbs drift twice as often.
-GLI_UNIT = 0.01
-POSITION_UNIT = 0.002  # metres
-
-
-def topology_term(gli_rows: np.ndarray, w_t: float) -> np.ndarray:
-    """E_t (eqs. 4-5): rows ``w_t (J_GLI dl + G - G_c) / GLI_UNIT -> 0``.
-
-    ``gli_rows`` = [J_GLI | G - G_c], (a, u + 1). Like the continuity term, returned as the
-    Gram matrix of its weighted rows [A | c] (rows ``A dl + c -> 0``), (u + 1, u + 1):
-    ``[[A^T A, A^T c], [c^T A, c^T c]]``. Eq. 13 needs only M^T M and M^T b = -A^T c, and
-    one product gives both; summing the terms' matrices is cheaper than stacking M.
-    """
-    k = w_t / GLI_UNIT
-    return (k * k) * (gli_rows.T @ gli_rows)
-
-
-def continuity_term(pos_rows: np.ndarray, w_m: float, translation: slice | None = None,
-                    moved: np.ndarray | None = None, share: float = 1.0) -> np.ndarray:
-    """E_m (eqs. 6-8): rows ``w_m (J_pos dl + p - p_c) / POSITION_UNIT -> 0``.
-
-    ``pos_rows`` = [J_pos | p - p_c], (3m, u + 1), metres; returns the Gram matrix of the
-    weighted rows as :func:`topology_term`. With ``translation`` (the columns of the global
-    unknowns dx, dy) and ``share`` < 1, the whole body's horizontal translation pays only
-    that share: the change is measured in a frame that follows the rest of the translation
-    already taken, ``moved`` (2,) metres.
-    """
-    k = w_m / POSITION_UNIT
-    if translation is not None and share < 1.0:
-        pos_rows = pos_rows.copy()
-        pos_rows[:, translation] *= share
-        pos_rows[0::3, -1] -= (1.0 - share) * moved[0]
-        pos_rows[1::3, -1] -= (1.0 - share) * moved[1]
-    return (k * k) * (pos_rows.T @ pos_rows)
-
-
-def style_term(latent: np.ndarray, scale: np.ndarray, w_s: float):
-    """E_s (eq. 9): rows ``w_s A (l + dl) -> 0``, A = diag(1 / sigma) over the latent axes.
-
-    The style term keeps the posture near the centre of the latent space, where the sample
-    postures are, measured in the samples' standard deviations (sigma, per axis; A is the
-    paper's diagonal matrix). The global unknowns (root dx, dy, dyaw) carry no style. Its
-    part of the normal equations is diagonal: returned as ``diag(A^T A)`` (n,) and its part
-    of M^T b, ``-A^T A l`` (n,), over the n latent unknowns.
-    """
-    inv2 = (w_s / np.maximum(scale, 1e-3)) ** 2
-    return inv2, -inv2 * latent
-
-
-def positional_constraints(jac: np.ndarray, pos: np.ndarray, targets: np.ndarray):
-    """Rows of eqs. 10-11: ``J_j dl = target_j - p_j``; (3c, n) and (3c,)."""
-    return jac.reshape(-1, jac.shape[-1]), (targets - pos).ravel()
-
-
-def joint_limit_constraints(space: LatentSpace, x: np.ndarray, dl: np.ndarray,
-                            hinge_x: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                            n_total: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """Rows that hold each hinge the step ``dl`` would push past its range at the limit.
-
-    Joint ranges are inequalities the paper's equality-constrained step cannot express:
-    clamping the result afterwards moves the constrained joints off their targets. An
-    active-set round instead adds ``B_h dl = limit_h - x_h`` for the violating hinges and
-    solves eq. 13 again. Returns (rows (v, n_total), values (v,)) or None when none is
-    violated. ``x`` (nv,) is the current posture vector, ``space.back_project(latent)``.
-    """
-    n = space.dim
-    x_now = x[hinge_x]
-    x_new = x_now + space.basis[hinge_x] @ dl[:n]
-    over = (x_new > hi) | (x_new < lo)
-    if not over.any():
-        return None
-    rows = np.zeros((int(over.sum()), n_total))
-    rows[:, :n] = space.basis[hinge_x[over]]
-    return rows, np.clip(x_new[over], lo[over], hi[over]) - x_now[over]
-
-
-def solve_kkt(q: np.ndarray, g: np.ndarray, h_mat: np.ndarray, h: np.ndarray,
-              ridge: float = 1e-9, damping: float = 1e-6) -> tuple[np.ndarray, int, bool]:
-    """Minimize ||M dl - b||^2 subject to H dl = h: the KKT system of eq. 13.
-
-    The energy is given by its normal equations, ``q`` = M^T M (u, u) and ``g`` = M^T b
-    (u,); H is (c, u). Solved by the Schur complement: with Q = M^T M + ridge I,
-    ``S lambda = H Q^-1 g - h``, S = H Q^-1 H^T, and ``dl = Q^-1 (g - H^T lambda)``, the
-    same solution as the full (u + c) system for a fraction of the work. Q and S are
-    symmetric positive definite in the usual case and are factored by Cholesky. When S is
-    singular (redundant, conflicting or unreachable targets) it is damped,
-    ``(S + damping * trace(S) / c * I) lambda = ...``: the step then meets the constraints
-    as closely as the energy allows (closest feasible posture) instead of raising or
-    returning NaN. Returns (dl, numerical rank of H, fallback used).
-    """
-    u = q.shape[0]
-    q = q.copy()  # the caller may solve again with more constraints (joint limits)
-    q.flat[:: u + 1] += ridge
-    c = h_mat.shape[0]
-    sol = _solve_spd(q, np.concatenate((g[:, None], h_mat.T), axis=1))
-    y0, y = sol[:, 0], sol[:, 1:]
-    if c == 0:
-        return y0, 0, False
-    schur = h_mat @ y  # symmetric up to rounding; Cholesky reads one triangle
-    rhs = h_mat @ y0 - h
-    factor, info = lapack.dpotrf(schur)
-    if info == 0:  # the usual case: H has full row rank, S is well conditioned
-        pivots = factor.diagonal()
-        if pivots.min() ** 2 >= 1e-6 * pivots.max() ** 2:
-            return y0 - y @ lapack.dpotrs(factor, rhs)[0], c, False
-    schur = 0.5 * (schur + schur.T)
-    evals = np.linalg.eigvalsh(schur)
-    top = max(float(evals[-1]), 1e-300)
-    rank = int(np.sum(evals > 1e-8 * top))
-    schur.flat[:: c + 1] += damping * float(np.trace(schur)) / c
-    lam = np.linalg.solve(schur, rhs)
-    return y0 - y @ lam, rank, True
-
-
-def _solve_spd(a: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """``a^-1 rhs`` for a symmetric matrix a (n, n) and rhs (n, r): Cholesky when a is
-    positive definite, else LU (e.g. all weights zero).
-
-    LAPACK's potrf/potrs directly: for these small systems scipy's cho_factor/cho_solve
-    checks and numpy's LU cost more than the factorization itself.
-    """
-    factor, info = lapack.dpotrf(a)
-    if info != 0:
-        return np.linalg.solve(a, rhs)
-    return lapack.dpotrs(factor, rhs)[0]
 
 
 # ----------------------------------------------------------------------------- solvers
