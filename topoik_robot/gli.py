@@ -1,5 +1,8 @@
 """Gauss linking integral (GLI) of polygon curves: exact, vectorized, with derivatives.
 
+One module on purpose: the segment-pair kernel, its reverse-mode derivative and
+:class:`GLIPlan`, which lays out the index tables both run on, are one computation.
+
 Paper (Ho et al. 2013) section 4.2, eq. 1::
 
     GLI(g1, g2) = 1/(4 pi) * int_g1 int_g2  (dg1 x dg2) . (g1 - g2) / |g1 - g2|^3

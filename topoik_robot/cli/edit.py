@@ -40,8 +40,9 @@ script (--script FILE, TOML), entries run in order:
 def _run(args: argparse.Namespace) -> int:
     from .._output import check_output_dir
     from ..database import MotionDatabase
+    from ..editor.scene import check_database_fits
     from ..editor.script import load_script
-    from ..editor.state import PostureEditor, check_database_fits
+    from ..editor.state import PostureEditor
     from ..editor.viewer import EditorShell, write_summary
     from ..errors import EditorError, error_line
     from ..solver import SOLVERS
