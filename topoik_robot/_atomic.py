@@ -58,7 +58,7 @@ def save_npz(path: str | Path, **arrays: object) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     import numpy as np
 
-    return atomic_write(path, lambda fh: np.savez(fh, **arrays))
+    return atomic_write(path, lambda fh: np.savez(fh, **arrays))  # type: ignore[arg-type]  # numpy's stub types **kwds as the allow_pickle flag
 
 
 def write_json(path: str | Path, data: object) -> Path:

@@ -13,7 +13,7 @@ import re
 import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from ._validate import read_text
 from .errors import TopoIKError
@@ -43,7 +43,7 @@ def line_of(text: str, key: str, section: str | None = None, index: int = 0) -> 
     header = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?\s*$")
     keypat = re.compile(rf"(^|[\s{{,.]){re.escape(key)}\s*=") if key else None
     inline = re.compile(rf"^\s*{re.escape(section)}\s*=") if section else None
-    current, count = "", {}
+    current, count = "", dict[str, int]()
     first_any = block = None
     for no, raw in enumerate(text.splitlines(), start=1):
         code = raw.split("#", 1)[0]
@@ -70,20 +70,23 @@ def line_of(text: str, key: str, section: str | None = None, index: int = 0) -> 
     return first_any or block
 
 
-class TomlChecker:
+E = TypeVar("E", bound=TopoIKError)
+
+
+class TomlChecker(Generic[E]):
     """Builds errors that name the file, the key and its line, and checks common types.
 
     ``section`` and ``index`` locate a key in the ``index``-th ``[section]`` or
     ``[[section]]`` table (for the line number only; the key itself is given dotted).
     """
 
-    def __init__(self, text: str, path: Path | str, error: type[TopoIKError]) -> None:
+    def __init__(self, text: str, path: Path | str, error: type[E]) -> None:
         self.text = text
         self.path = path
         self.error = error
 
     def fail(self, key: str, problem: str, section: str | None = None,
-             index: int = 0) -> TopoIKError:
+             index: int = 0) -> E:
         """The error for ``key`` (raise it)."""
         search = key.split(".")[-1].split("[")[0]
         line = line_of(self.text, search, section, index) if self.text else None

@@ -182,7 +182,7 @@ class ContactAudit:
             report.penetrations.append(Penetration(
                 geom1=self._geom_names[g1], geom2=self._geom_names[g2],
                 body1=self._body_names[b1], body2=self._body_names[b2],
-                depth=float(-c.dist), kind=kind, position=tuple(float(x) for x in c.pos),
+                depth=float(-c.dist), kind=kind, position=(float(c.pos[0]), float(c.pos[1]), float(c.pos[2])),
             ))
         return report
 

@@ -287,7 +287,10 @@ class MotionDatabase:
         files = _expand(paths)
         char = character or Character()
         resolver = ImportResolver(char, scene) if resolve_contacts else None
-        poses, rs, rf, names = [], [], [], []
+        poses: list[np.ndarray] = []
+        rs: list[np.ndarray] = []
+        rf: list[np.ndarray] = []
+        names: list[str] = []
         for path in progress_bar(files, "importing", progress, unit="file"):
             r = retarget_file(path, char, subsample=subsample, asf=asf)
             q, frames = r.poses, r.frames

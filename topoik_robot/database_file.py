@@ -69,7 +69,7 @@ def write_database(db: MotionDatabase, path: str | Path) -> Path:
         data["object_lengths"] = np.array([len(v) for v in db.interaction.object_vertices],
                                           dtype=np.int64)
     try:
-        atomic_write(path, lambda fh: np.savez_compressed(fh, **data))
+        atomic_write(path, lambda fh: np.savez_compressed(fh, **data))  # type: ignore[arg-type]  # numpy stub
     except OSError as exc:
         raise DatabaseError(f"{path}: cannot write database: {exc.strerror or exc}") from exc
     return path

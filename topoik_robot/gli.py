@@ -69,7 +69,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -237,7 +237,7 @@ class GLIPlan:
         self._n_cell, self._n_slot, self._n_seg = n_cell, n_slot, n_seg
         c_a, c_b, c_c, c_d = np.array(cell_rows, dtype=np.intp).reshape(n_sp, 4).T
         sl_a, sl_b = np.array(slot_rows, dtype=np.intp).reshape(n_sp, 2).T
-        gi, gj = np.array(seg_rows, dtype=np.intp).reshape(n_sp, 2).T
+        seg_i, seg_j = np.array(seg_rows, dtype=np.intp).reshape(n_sp, 2).T
         owner_a = np.array(owner, dtype=np.intp)
         comps = np.arange(3)[:, None]
 
@@ -258,8 +258,8 @@ class GLIPlan:
         o_l, o_n, o_z, o_i = n_cell, n_vec, 2 * n_vec, 2 * n_vec + n_seg * n_seg
         n6c = np.stack([c_c, c_d, c_b, c_c, c_a, c_a])  # N6 = (n3 | n2 | n1)
         self._rows = np.stack([
-            c_a, c_b, c_c, c_d, o_l + gi, o_l + gj,  # X8 (see _M_LIN)
-            o_z + gi * n_seg + gj, o_z + gj * n_seg + gi,
+            c_a, c_b, c_c, c_d, o_l + seg_i, o_l + seg_j,  # X8 (see _M_LIN)
+            o_z + seg_i * n_seg + seg_j, o_z + seg_j * n_seg + seg_i,
             *(o_n + n6c),  # N6  8:14
             *(o_n + np.stack([c_a, c_a, c_a, c_a, c_b, c_c])),  # PA 14:20 } PA * PB =
             *(o_n + np.stack([c_b, c_c, c_c, c_d, c_c, c_d])),  # PB 20:26 } (n1n2|n1n3|n2n3)
@@ -275,7 +275,7 @@ class GLIPlan:
         # partner sums (d GLI / d T) * [e5 | m] of the other segment into each slot; for
         # batches by bincount, for one pose as the product [e5 | m] @ W with
         # W (n_seg, 3 n_slot) = [dT at (partner, slot) | -dT there | dL at (own, slot)]
-        part_seg = np.concatenate([gj, gi])  # (2S,)
+        part_seg = np.concatenate([seg_j, seg_i])  # (2S,)
         self._part_seg = part_seg
         self._pbins = (np.arange(8)[:, None] * n_slot
                        + np.concatenate([sl_a, sl_b])[None])  # (8, 2S)
@@ -327,6 +327,12 @@ class GLIPlan:
             idx = ((self._jown * n_pts + self._jpts) * 3)[None] + np.arange(3)[:, None]
             self._jac_index[n_pts] = idx
         return idx
+
+    @overload
+    def _core(self, pts: np.ndarray, grad: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @overload
+    def _core(self, pts: np.ndarray, grad: Literal[False]) -> tuple[np.ndarray, None]: ...
 
     def _core(self, pts: np.ndarray, grad: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Batch-last core: pts (B, P, 3) -> values (n_pairs, B), jac (n_pairs, P, 3, B)."""
@@ -413,10 +419,10 @@ class GLIPlan:
         else:
             feat = np.concatenate([e5, mo], axis=0).take(self._part_seg, axis=1)
             feat *= np.concatenate([wt, wt], axis=0)  # (8, 2S, B)
-            res = np.bincount(self._batched("p", self._pbins, nb), feat.ravel(),
-                              minlength=8 * ns * nb).reshape(8, ns, nb)
-            gmm = np.concatenate([res[0:5], -res[0:5]], axis=1)
-            g_e = res[5:8] + fsum[None, nc:] * e.take(self._slot_seg, axis=1)
+            res_p = np.bincount(self._batched("p", self._pbins, nb), feat.ravel(),
+                                minlength=8 * ns * nb).reshape(8, ns, nb)
+            gmm = np.concatenate([res_p[0:5], -res_p[0:5]], axis=1)
+            g_e = res_p[5:8] + fsum[None, nc:] * e.take(self._slot_seg, axis=1)
         # e = r_end - r_start, m = r_start x r_end:
         #   d/d r_start = -g_e + r_end x g_m ; d/d r_end = g_e - r_start x g_m
         c = _cross5(q.take(self._slot_ts5, axis=0), gmm)
@@ -526,7 +532,7 @@ def segment_pair_gli(r1: Any, r2: Any, r3: Any, r4: Any) -> np.ndarray:
     Arrays of shape (..., 3) broadcast against each other; returns the broadcast shape
     without the last axis. Degenerate pairs give 0.
     """
-    rs = []
+    rs: list[np.ndarray] = []
     for i, r in enumerate((r1, r2, r3, r4)):
         x = _as_float(r, f"segment_pair_gli: r{i + 1}")
         if x.ndim < 1 or x.shape[-1] != 3:
@@ -534,7 +540,7 @@ def segment_pair_gli(r1: Any, r2: Any, r3: Any, r4: Any) -> np.ndarray:
                             f"got {x.shape}")
         rs.append(x)
     try:
-        rs = np.broadcast_arrays(*rs)
+        rs = list(np.broadcast_arrays(*rs))
     except ValueError:
         raise PoseError("segment_pair_gli: shapes "
                         f"{[x.shape for x in rs]} do not broadcast") from None

@@ -167,7 +167,8 @@ class FullSpaceRefinement:
         result = RefineResult(qpos=q, prior_error=prior_error)
         w2 = self.target_weight ** 2
         capped = False
-        best = None  # (min slack capped at 0, qpos, rows, target error) of an iterate
+        # (min slack capped at 0, qpos, rows, target error) of an iterate
+        best: tuple[float, np.ndarray, ContactRows | None, np.ndarray] | None = None
         for it in range(self.max_iterations + 1):
             points = kin.forward(q)  # also the data the Jacobian below reads
             if it > 0 or rows is None:
@@ -215,13 +216,14 @@ class FullSpaceRefinement:
                 if self._met(err) and pred.min_slack >= -self.slack_tol:
                     rows, clean = pred, True
                     break
+        assert best is not None  # the loop runs at least once
         deep = rows is not None and rows.min_slack < -self.revert_tol
-        if deep and caller_start is not None:
+        if deep and caller_start is not None and self.contacts is not None:
             rows_s = self.contacts.compute(caller_start)  # the caller's posture, unchanged
             if rows_s.min_slack > best[0]:
                 best = (min(rows_s.min_slack, 0.0), caller_start, rows_s,
                         target_pos - start_points[target_idx])
-        if deep and best[0] > rows.min_slack:
+        if deep and rows is not None and best[0] > rows.min_slack:
             # A step whose linearization failed (a box turning a new corner into a chair
             # leg) ended inside something: fall back to the last clean iterate, or to the
             # least deep one.
@@ -229,7 +231,7 @@ class FullSpaceRefinement:
             result.reverted = True
         result.qpos = q
         result.residuals = np.sqrt(np.einsum("ij,ij->i", err, err))
-        if rows is not None and len(rows):
+        if rows is not None and len(rows) and self.contacts is not None:
             active = rows.slack <= self.slack_tol
             result.active_geoms = rows.geoms[active]
             result.geom_names = self.contacts.geom_names

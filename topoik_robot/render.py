@@ -178,7 +178,8 @@ class SceneRenderer:
         return out
 
     def render(self, pose: np.ndarray, colour: Sequence[float] = METHOD_COLOURS["topology"],
-               red_bodies: Iterable[str] = (), targets: Iterable[Sequence[float]] = (),
+               red_bodies: Iterable[str] = (),
+               targets: Iterable[Sequence[float] | np.ndarray] = (),
                segmentation: bool = False, paths: Iterable[np.ndarray] = ()) -> np.ndarray:
         """Picture of one pose: character in ``colour``, ``red_bodies`` in red, targets as
         green spheres, ``paths`` ((T, 3) target paths, m) as thin green lines. With
@@ -251,7 +252,8 @@ def choose_camera(renderer: SceneRenderer, views: Sequence[tuple[np.ndarray, Seq
                  elevation=base.elevation)
     if fit is not None and len(fit):
         lo, hi = np.min(fit, axis=0), np.max(fit, axis=0)
-        cam.lookat = tuple(float(x) for x in 0.5 * (lo + hi))
+        mid = 0.5 * (lo + hi)
+        cam.lookat = (float(mid[0]), float(mid[1]), float(mid[2]))
         half = 0.5 * float(max(hi[2] - lo[2], np.linalg.norm(hi[:2] - lo[:2])))
         tan = np.tan(np.deg2rad(0.5 * renderer.model.vis.global_.fovy))
         cam.distance = float(max(half / (0.85 * tan) + 0.3, 1.0))
@@ -322,14 +324,14 @@ def render_comparison(renderer: SceneRenderer, poses: Mapping[str, np.ndarray],
                       caption: str = "", paths: Iterable[np.ndarray] = ()) -> np.ndarray:
     """The methods' poses of one frame side by side, colliding bodies in red, targets as
     green spheres on their green ``paths``; each label gives the frame's max penetration."""
-    targets = [np.asarray(t, dtype=float) for t in targets]
-    paths = [np.asarray(p, dtype=float) for p in paths]
+    target_points = [np.asarray(t, dtype=float) for t in targets]
+    path_points = [np.asarray(p, dtype=float) for p in paths]
     images, labels = [], []
     for method, pose in poses.items():
         rep = reports.get(method)
         red = colliding_bodies(rep) if rep is not None else set()
         colour = METHOD_COLOURS.get(method, (0.6, 0.6, 0.6, 1.0))
-        images.append(renderer.render(pose, colour, red, targets, paths=paths))
+        images.append(renderer.render(pose, colour, red, target_points, paths=path_points))
         labels.append(caption + method_label(method, rep))
     return side_by_side(images, labels)
 

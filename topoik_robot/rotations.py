@@ -95,8 +95,8 @@ def heading(quat: np.ndarray) -> np.ndarray | float:
     if quat.ndim == 1:  # the per-frame path: scalar math beats array overhead
         w, x, y, z = (float(v) for v in quat)
         return math.atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
-    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
-    return np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+    qw, qx, qy, qz = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    return np.arctan2(2 * (qx * qy + qw * qz), 1 - 2 * (qy * qy + qz * qz))
 
 
 def turn(quat: np.ndarray, yaw: np.ndarray | float) -> np.ndarray:
@@ -105,9 +105,10 @@ def turn(quat: np.ndarray, yaw: np.ndarray | float) -> np.ndarray:
         w, x, y, z = (float(v) for v in quat)
         c, s = math.cos(yaw / 2), math.sin(yaw / 2)
         return np.array([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w])
-    c, s = np.cos(yaw / 2), np.sin(yaw / 2)
-    w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
-    return np.stack([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w], axis=-1)
+    ca, sa = np.cos(np.divide(yaw, 2)), np.sin(np.divide(yaw, 2))
+    qw, qx, qy, qz = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
+    return np.stack([ca * qw - sa * qz, ca * qx - sa * qy, ca * qy + sa * qx, ca * qz + sa * qw],
+                    axis=-1)
 
 
 # ----------------------------------------------------------------------------- rotation vectors

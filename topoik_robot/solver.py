@@ -155,13 +155,13 @@ class TopologyIK:
                  refine_iterations: int = 3) -> None:
         if len(db) == 0:
             raise DatabaseError("the motion database is empty")
-        for name, value, lo in (("k", k, 2), ("latent_dim", latent_dim, 1),
-                                ("iterations", iterations, 1)):
-            if int(value) != value or value < lo:
-                raise SolverError(f"{name} must be an integer >= {lo}, got {value!r}")
-        for name, value in (("w_t", w_t), ("w_m", w_m), ("w_s", w_s), ("max_step", max_step)):
-            if not (np.isfinite(value) and value >= 0):
-                raise SolverError(f"{name} must be a finite number >= 0, got {value!r}")
+        for name, count, least in (("k", k, 2), ("latent_dim", latent_dim, 1),
+                                   ("iterations", iterations, 1)):
+            if int(count) != count or count < least:
+                raise SolverError(f"{name} must be an integer >= {least}, got {count!r}")
+        for name, weight in (("w_t", w_t), ("w_m", w_m), ("w_s", w_s), ("max_step", max_step)):
+            if not (np.isfinite(weight) and weight >= 0):
+                raise SolverError(f"{name} must be a finite number >= 0, got {weight!r}")
         self.db = db
         self.character = db.character
         self.k = int(min(k, len(db)))
@@ -359,8 +359,8 @@ class TopologyIK:
         x0, y0, yaw0 = frame
         return self.character.place(pose_n, (x0 + glob[0], y0 + glob[1]), yaw0 + glob[2])
 
-    def _latent_space(self, x_in: np.ndarray, gli_in: np.ndarray) -> LatentSpace:
-        if self.use_topology:
+    def _latent_space(self, x_in: np.ndarray, gli_in: np.ndarray | None) -> LatentSpace:
+        if gli_in is not None:  # the topology-aware search (CH05 has no GLI)
             subset = self._topo_search.query(gli_in, self.n_topology)
             idx = nearest_in_subset(self._vectors, subset, x_in, self.k,
                                     self._kin_search.sq_norms)

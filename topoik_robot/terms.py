@@ -52,6 +52,7 @@ def continuity_term(pos_rows: np.ndarray, w_m: float, translation: slice | None 
     """
     k = w_m / POSITION_UNIT
     if translation is not None and share < 1.0:
+        assert moved is not None, "a translation share needs the translation already taken"
         pos_rows = pos_rows.copy()
         pos_rows[:, translation] *= share
         pos_rows[0::3, -1] -= (1.0 - share) * moved[0]

@@ -8,6 +8,7 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from ..errors import TopoIKError, UsageError, error_line
 
@@ -49,7 +50,7 @@ def _info(args: argparse.Namespace) -> int:
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line usage errors in the project's error format (exit status 2)."""
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         where = self.prog.split(" ", 1)[1] + ": " if " " in self.prog else ""  # the subcommand
         sys.stderr.write(error_line(f"{where}{message} (see {self.prog} --help)") + "\n")
         sys.exit(2)

@@ -70,7 +70,8 @@ def qpos_map(src: mujoco.MjModel, dst: mujoco.MjModel) -> np.ndarray:
     return idx
 
 
-def build_editor_model(scene_path: str | Path, positions: Mapping[str, Sequence[float]]
+def build_editor_model(scene_path: str | Path,
+                       positions: Mapping[str, Sequence[float] | np.ndarray]
                        ) -> mujoco.MjModel:
     """The scene's model plus one non-colliding mocap sphere per handle (via MjSpec)."""
     spec = mujoco.MjSpec.from_file(str(scene_path))

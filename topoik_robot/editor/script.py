@@ -151,12 +151,15 @@ class ScriptPlayer:
         ed = self.editor
         e = self.script.events[self._i]
         if e.kind == "move":
+            assert e.handle is not None  # parse_script: a move has a handle, and to or by
             if self._k == 0:
                 self._start = ed.handles[e.handle].position.copy()
-            end = e.to if e.to is not None else self._start + e.by
+            start = self._start
+            assert start is not None
+            end = e.to if e.to is not None else start + e.by
             s = (self._k + 1) / e.frames
             s = s * s * (3 - 2 * s)  # ease in and out, as a hand would
-            ed.drag(e.handle, self._start + (end - self._start) * s)
+            ed.drag(e.handle, start + (end - start) * s)
             if self._k + 1 == e.frames:
                 ed.end_drag()
         elif e.kind == "action" and self._k == 0:
@@ -168,12 +171,12 @@ class ScriptPlayer:
 
     def _act(self, e: ScriptEvent) -> None:
         ed = self.editor
-        if e.action == "pin":
-            ed.set_pinned(e.handle, True)
-        elif e.action == "release":
-            ed.set_pinned(e.handle, False)
-        elif e.action == "toggle":
-            ed.toggle_pin(e.handle)
+        if e.action in ("pin", "release", "toggle"):
+            assert e.handle is not None  # parse_script: these actions name a handle
+            if e.action == "toggle":
+                ed.toggle_pin(e.handle)
+            else:
+                ed.set_pinned(e.handle, e.action == "pin")
         elif e.action == "undo":
             ed.undo()
         elif e.action == "reset":

@@ -218,8 +218,11 @@ def _write_outputs(run: ScenarioRun, out: Path, report: dict, pictures: bool,
         render.plot_penetration(depths, out / "penetration.png", tolerance=sc.tolerance,
                                 fps=sc.fps, title=f"{sc.name}: self and object penetration")
         files.append("penetration.png")
-        cam = render.Camera(**{k: (tuple(v) if k == "lookat" else float(v))
-                               for k, v in sc.render.items()})
+        view = {k: float(v) for k, v in sc.render.items() if k != "lookat"}
+        lookat = sc.render.get("lookat")
+        cam = render.Camera(lookat=None if lookat is None else (float(lookat[0]),
+                                                                float(lookat[1]),
+                                                                float(lookat[2])), **view)
         frames = key_frames(run, n_key_frames)
         paths = [run.targets[d.joint] for d in sc.drags]
         with render.SceneRenderer(sc.scene, width=420, height=420, camera=cam) as rdr:
