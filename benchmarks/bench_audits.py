@@ -21,8 +21,8 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from topoik_robot.scenario import (  # noqa: E402
-    atomic_write_text,
+from topoik_robot._atomic import atomic_write_text
+from topoik_robot.scenario import (
     list_scenarios,
     run_and_write,
     summary_table,
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             rep = run_and_write(path, args.out / path.stem if args.pictures else None,
                                 frames=args.frames, pictures=args.pictures)
-        except Exception as exc:  # noqa: BLE001 - record and go on with the others
+        except Exception as exc:
             errors[path.stem] = f"{type(exc).__name__}: {exc}"
             traceback.print_exc()
             continue

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from topoik_robot.gli import GLIPlan  # noqa: E402
+from topoik_robot.gli import GLIPlan
 
 CURVES = [[0, 1, 2, 3, 4, 5, 6], [7, 8, 9, 10, 11], [12, 13, 14, 15, 16],
           [17, 18, 19, 20, 21], [22, 23, 24, 25, 26]]

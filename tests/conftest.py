@@ -7,9 +7,9 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import pytest  # noqa: E402
+import pytest
 
-from topoik_robot._resources import cmu_dir as _cmu_dir  # noqa: E402
+from topoik_robot._resources import cmu_dir as _cmu_dir
 
 REPO = Path(__file__).resolve().parents[1]
 CMU = _cmu_dir()

@@ -7,9 +7,11 @@ from conftest import REPO
 
 
 def _ci_commands() -> list[str]:
+    """The commands of .ci/run's README block (up to the next ``# ---`` block)."""
     text = (REPO / ".ci" / "run").read_text()
-    tail = text.split("# --- the README's commands", 1)[1].splitlines()[1:]
-    return [line.strip() for line in tail if line.strip() and not line.startswith("#")]
+    block = text.split("# --- the README's commands", 1)[1].split("\n# ---", 1)[0]
+    return [line.strip() for line in block.splitlines()[1:]
+            if line.strip() and not line.startswith("#")]
 
 
 def test_readme_setup_commands_match_ci():

@@ -81,7 +81,7 @@ def make_renderer(model: mujoco.MjModel, height: int, width: int) -> mujoco.Rend
     width = min(int(width), int(model.vis.global_.offwidth))
     try:
         return mujoco.Renderer(model, height=height, width=width)
-    except Exception as exc:  # noqa: BLE001 - GL failures come in many types
+    except Exception as exc:  # GL failures come in many types
         raise RenderError(
             f"offscreen rendering failed (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {exc}. "
             "A headless machine needs EGL (MUJOCO_GL=egl) or OSMesa (MUJOCO_GL=osmesa)."

@@ -7,12 +7,12 @@ Wired into :mod:`topoik_robot.cli` through :func:`add_subcommands`. Exit codes: 
 
 from __future__ import annotations
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
 
 DEMO_FRAMES = 120  # half the full 240: the drags are still slow enough to follow
 DEFAULT_DEMO_DIR = "topoik-demo"

@@ -17,8 +17,6 @@ this package does not import the solver.
 
 from __future__ import annotations
 
-from .._atomic import atomic_write_text
-from ..errors import TopoIKError
 from .report import (
     build_report,
     frames_csv,
@@ -57,9 +55,9 @@ from .spec import (
     scenarios_dir,
 )
 
-__all__ = ["DATABASES", "DEFAULT_TOLERANCE", "Drag", "METHODS",  # noqa: F822 - __getattr__
-           "METHOD_GROUPS", "MethodRun", "Scenario", "ScenarioRun", "TopoIKError",
-           "atomic_write_text", "audit_motion", "build_report", "frames_csv", "key_frames",
+__all__ = ["DATABASES", "DEFAULT_TOLERANCE", "Drag", "METHODS",
+           "METHOD_GROUPS", "MethodRun", "Scenario", "ScenarioRun", "audit_motion", "build_report",
+           "frames_csv", "key_frames",
            "list_scenarios", "load_database", "load_scenario", "make_solver", "method_names",
            "method_summary", "motion_label", "parse_scenario", "picture_camera",
            "resolve_methods", "resolve_scenario_path", "run_and_write", "run_scenario",
