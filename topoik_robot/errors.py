@@ -83,5 +83,9 @@ class RenderError(TopoIKError, RuntimeError):
     """Offscreen rendering or plotting is unavailable or failed."""
 
 
+class ViewerError(TopoIKError, RuntimeError):
+    """The interactive viewer could not open its window (no display, no OpenGL)."""
+
+
 class OutputError(TopoIKError, OSError):
     """An output path cannot be written (not a folder, no permission, read-only)."""

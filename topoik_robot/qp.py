@@ -9,9 +9,8 @@ equality constraints). :func:`solve_qp` solves the full-space refinement's step:
 ``H`` (n, n) symmetric positive definite, ``f`` (n,), ``lo``/``hi`` (n,), ``A`` (m, n),
 ``b`` (m,). A refinement step has n = nv (56 for the humanoid) and a few dozen rows. DAQP
 (a dense dual active-set solver with simple-bound support, as mink uses; wheels for every
-platform, no dependencies) solves it in about 100 us. A hand-written active set on the
-Cholesky factor was tried and was slower in Python: the rows of a box resting on the
-floor are nearly dependent and keep it cycling.
+platform, no dependencies) solves it; a hand-written active set on the Cholesky factor
+keeps cycling here, as the rows of a box resting on the floor are nearly dependent.
 """
 
 from __future__ import annotations

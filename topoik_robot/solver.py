@@ -225,7 +225,7 @@ class TopologyIK:
             # the contact projection never feeds back into it.
             pose = self._state[1]
         frame = self._frame_of(pose)
-        x_in = pose_to_vector(self._unplace(pose, frame))
+        x_in = pose_to_vector(self._unplace(pose))
         points_in = self._kin.forward(pose)
         if self.use_topology:
             # One GLI evaluation per frame: values for the search (eqs. 2-3) and the point
@@ -350,7 +350,7 @@ class TopologyIK:
             return (0.0, 0.0, 0.0)
         return (float(pose[0]), float(pose[1]), self.character.heading(pose))
 
-    def _unplace(self, pose: np.ndarray, frame) -> np.ndarray:
+    def _unplace(self, pose: np.ndarray) -> np.ndarray:
         return self.character.normalize(pose) if self.normalized else pose
 
     def _place(self, pose_n: np.ndarray, frame, glob: np.ndarray) -> np.ndarray:

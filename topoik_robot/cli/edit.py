@@ -44,7 +44,7 @@ def _run(args: argparse.Namespace) -> int:
     from ..editor.script import load_script
     from ..editor.state import PostureEditor
     from ..editor.viewer import EditorShell, write_summary
-    from ..errors import EditorError, error_line
+    from ..errors import EditorError, ViewerError, error_line
     from ..solver import SOLVERS
 
     # Everything a user can get wrong is checked before the window opens.
@@ -77,11 +77,9 @@ def _run(args: argparse.Namespace) -> int:
         editor.start_recording()
     try:
         summary = shell.run()
-    except Exception as exc:  # GL/GLFW failures surface as plain exceptions
-        if "GLFW" in str(exc) or "display" in str(exc).lower() or "GL" in type(exc).__name__:
-            print(error_line(f"edit: the viewer could not start: {exc}"), file=sys.stderr)
-            return 3
-        raise
+    except ViewerError as exc:
+        print(error_line(f"edit: {exc}"), file=sys.stderr)
+        return 3
     print(f"topoik edit: {summary.frames} frames in {summary.wall_time:.1f} s "
           f"({summary.loop_fps:.0f} fps; logic {summary.logic_ms_mean:.1f} ms mean, "
           f"{summary.logic_ms_p95:.1f} ms p95; rendered {summary.render_fps:.0f} fps), "

@@ -27,6 +27,7 @@ import numpy as np
 
 from .._atomic import atomic_write_text
 from ..character import END_EFFECTORS
+from ..errors import ViewerError
 from .script import Script, ScriptPlayer
 from .state import PostureEditor, next_free_path
 
@@ -211,9 +212,14 @@ class EditorShell:
         period = 1.0 / self.loop_fps
         help_text = key_help()
         reason = "window closed"
-        with mujoco.viewer.launch_passive(self.vmodel, self.vdata, key_callback=self._on_key,
-                                          show_left_ui=self.show_ui,
-                                          show_right_ui=self.show_ui) as viewer:
+        try:
+            window = mujoco.viewer.launch_passive(self.vmodel, self.vdata,
+                                                  key_callback=self._on_key,
+                                                  show_left_ui=self.show_ui,
+                                                  show_right_ui=self.show_ui)
+        except Exception as exc:  # GLFW and GL failures come as plain exceptions of many types
+            raise ViewerError(f"the viewer could not start: {exc}") from exc
+        with window as viewer:
             with viewer.lock():
                 self._setup_camera(viewer)
             overlay = _Overlay(viewer)
