@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import REPO
-from test_scenario import GOOD as GOOD_SCENARIO
 
 from topoik_robot.cli import main
 
+GOOD_SCENARIO = (REPO / "tests" / "scenario" / "good.toml").read_text()
 GOOD_SCRIPT = """\
 [[move]]
 handle = "rhand"

@@ -7,11 +7,11 @@ import os
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
+from conftest import REPO
 
 from topoik_robot._atomic import save_npz
 from topoik_robot.audit import ContactAudit
@@ -24,8 +24,6 @@ from topoik_robot.editor import (
     parse_script,
 )
 from topoik_robot.errors import EditorError
-
-REPO = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
