@@ -1,50 +1,16 @@
-"""The posture editor (issue 7): logic without a window, and the viewer under Xvfb."""
+"""editor/state.py: PostureEditor's logic without a window (drag, pin, undo, record, save)."""
 
 from __future__ import annotations
-
-import json
-import os
-import shutil
-import subprocess
-import sys
 
 import mujoco
 import numpy as np
 import pytest
-from conftest import REPO
 
 from topoik_robot._atomic import save_npz
 from topoik_robot.audit import ContactAudit
 from topoik_robot.character import END_EFFECTORS
-from topoik_robot.editor import (
-    HANDLE_PREFIX,
-    PostureEditor,
-    ScriptPlayer,
-    load_script,
-    parse_script,
-)
+from topoik_robot.editor import PostureEditor
 from topoik_robot.errors import EditorError
-
-
-@pytest.fixture(scope="module")
-def db_file(tmp_path_factory):
-    from topoik_robot.database import MotionDatabase
-
-    path = tmp_path_factory.mktemp("editor_db") / "basic.npz"
-    MotionDatabase.default("basic").save(path)
-    return path
-
-
-@pytest.fixture(scope="module")
-def db(db_file):
-    from topoik_robot.database import MotionDatabase
-
-    return MotionDatabase.load(db_file)
-
-
-@pytest.fixture
-def editor(db):
-    return PostureEditor(db)
 
 
 def _drag(ed: PostureEditor, name: str, offset, frames: int = 20) -> None:
@@ -53,20 +19,6 @@ def _drag(ed: PostureEditor, name: str, offset, frames: int = 20) -> None:
         ed.drag(name, start + np.asarray(offset) * (k + 1) / frames)
         ed.step()
     ed.end_drag()
-
-
-def test_model_has_non_colliding_handles_and_matches_scene(editor):
-    m = editor.model
-    assert m.nmocap == len(END_EFFECTORS)
-    for n in END_EFFECTORS:
-        g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, HANDLE_PREFIX + n)
-        assert m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0
-    # the audit's model has no handles; qpos maps onto both
-    assert editor.audit.model.nmocap == 0
-    assert editor.scene_pose().shape == (editor.audit.model.nq,)
-    np.testing.assert_allclose(editor.data.site_xpos[
-        mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "rhand")],
-        editor.character.site_position(editor.pose, "rhand"), atol=1e-9)
 
 
 def test_defaults_feet_pinned_hands_free(editor):
@@ -190,107 +142,6 @@ def test_save_posture_atomic(editor, tmp_path):
     with np.load(out) as z:
         assert z["qpos"].shape == (1, 3)
     assert [p.name for p in tmp_path.iterdir()] == ["pose.npz"]
-
-
-def test_script_parse_errors(tmp_path):
-    ok = parse_script({"record": True, "move": [
-        {"handle": "rhand", "to": [0.3, -0.3, 1.3], "frames": 10}, {"frames": 5},
-        {"action": "release", "handle": "lhand"}, {"action": "method", "method": "kinematic"}]})
-    assert [e.kind for e in ok.events] == ["move", "wait", "action", "action"]
-    assert ok.total_frames == 17
-    for bad in ({"move": [{"handle": "tail", "to": [0, 0, 0]}]},
-                {"move": [{"handle": "rhand", "to": [0, 0]}]},
-                {"move": [{"handle": "rhand", "to": [0, 0, 1], "frames": 0}]},
-                {"move": [{"action": "fly"}]},
-                {"move": [{"action": "pin"}]},
-                {"moves": []}):
-        with pytest.raises(EditorError):
-            parse_script(bad)
-    f = tmp_path / "bad.toml"
-    f.write_text("[[move]\n")
-    with pytest.raises(EditorError, match="bad.toml"):
-        load_script(f)
-    with pytest.raises(EditorError, match="not found"):
-        load_script(tmp_path / "missing.toml")
-
-
-def test_script_player_moves_and_actions(editor, tmp_path):
-    target = editor.handles["rhand"].position + [0.2, 0.0, 0.35]
-    script = parse_script({"record": True, "move": [
-        {"handle": "rhand", "to": target.tolist(), "frames": 20}, {"frames": 10},
-        {"action": "save"}, {"action": "export"}]})
-    player = ScriptPlayer(editor, script, tmp_path)
-    frames = 0
-    while not player.done:
-        player.advance()
-        editor.step()
-        frames += 1
-    assert frames == script.total_frames
-    np.testing.assert_allclose(editor.character.site_position(editor.pose, "rhand"), target,
-                               atol=5e-3)
-    assert sorted(p.name for p in player.written) == ["motion_001.npz", "posture_001.npz"]
-    assert editor.can_undo
-
-
-def test_cli_help():
-    from topoik_robot.cli import main as topoik
-
-    with pytest.raises(SystemExit) as exc:
-        topoik(["edit", "--help"])
-    assert exc.value.code == 0
-
-
-def test_cli_without_display(monkeypatch, capsys):
-    from topoik_robot.cli import main as topoik
-
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    if not sys.platform.startswith("linux"):
-        pytest.skip("display detection is Linux-only")
-    assert topoik(["edit", "--duration", "1"]) == 3
-    assert "xvfb-run" in capsys.readouterr().err
-
-
-def test_cli_bad_script(tmp_path, capsys):
-    from topoik_robot.cli import main as topoik
-
-    f = tmp_path / "s.toml"
-    f.write_text('[[move]]\nhandle = "tail"\nto = [0, 0, 1]\n')
-    assert topoik(["edit", "--script", str(f)]) == 1
-    assert "tail" in capsys.readouterr().err
-
-
-@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run is not installed")
-def test_viewer_runs_script_under_xvfb(db_file, tmp_path):
-    script = tmp_path / "s.toml"
-    script.write_text(
-        'record = true\n'
-        '[[move]]\nhandle = "rhand"\nby = [0.3, 0.0, 0.5]\nframes = 40\n'
-        '[[move]]\nframes = 10\n'
-        '[[move]]\nhandle = "lhand"\nby = [0.15, 0.1, 0.5]\nframes = 30\n'
-        '[[move]]\naction = "save"\n')
-    summary = tmp_path / "summary.json"
-    env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.run(
-        ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m",
-         "topoik_robot.cli", "edit", "--db", str(db_file), "--script", str(script),
-         "--duration", "6", "--out", str(tmp_path), "--summary", str(summary)],
-        capture_output=True, text=True, timeout=120, env=env)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    s = json.loads(summary.read_text())
-    assert s["exit_reason"] == "duration" and s["frames"] > 30
-    motions = sorted(tmp_path.glob("motion_*.npz"))
-    assert motions and (tmp_path / "posture_001.npz").exists()
-    with np.load(motions[0], allow_pickle=False) as z:
-        qpos = z["qpos"]
-        assert qpos.ndim == 2 and qpos.shape[0] >= 30 and float(z["fps"]) > 0
-    audit = ContactAudit("basic").check_many(qpos)
-    assert audit.penetrating_frames == 0
-
-
-def test_a_database_of_another_scene_is_refused(db):
-    with pytest.raises(EditorError, match="built for scene 'basic', not 'chair'"):
-        PostureEditor(db, "chair")
 
 
 def test_toggle_keeps_the_paper_variant(editor, monkeypatch):

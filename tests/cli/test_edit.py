@@ -1,0 +1,31 @@
+"""``topoik edit``: its help, the refusal without a display, and a bad script's one-line error."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+from topoik_robot.cli import main as topoik
+
+
+def test_edit_help():
+    with pytest.raises(SystemExit) as exc:
+        topoik(["edit", "--help"])
+    assert exc.value.code == 0
+
+
+def test_edit_without_display(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if not sys.platform.startswith("linux"):
+        pytest.skip("display detection is Linux-only")
+    assert topoik(["edit", "--duration", "1"]) == 3
+    assert "xvfb-run" in capsys.readouterr().err
+
+
+def test_edit_bad_script(tmp_path, capsys):
+    f = tmp_path / "s.toml"
+    f.write_text('[[move]]\nhandle = "tail"\nto = [0, 0, 1]\n')
+    assert topoik(["edit", "--script", str(f)]) == 1
+    assert "tail" in capsys.readouterr().err
