@@ -1,26 +1,23 @@
-"""MotionDatabase: build, filter, object GLI, save/load (atomic, versioned), CLI."""
+"""MotionDatabase: build, filter, object GLI, subsets, mocap import, the shipped defaults.
+
+The file format (save/load) is tests/test_database_file.py; ``topoik db`` is tests/cli/test_db.py."""
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CMU
 
-from topoik_robot._resources import cmu_dir
-from topoik_robot.cli import db as db_cli
 from topoik_robot.database import (
     DEFAULT_THRESHOLD,
     MotionDatabase,
     default_database_path,
     filter_indices,
 )
-from topoik_robot.database_file import FORMAT_VERSION
 from topoik_robot.errors import DatabaseError, MotionFileError
 from topoik_robot.scenes import LIBRARY_THRESHOLD, SCENES
-
-CMU = cmu_dir()
 
 
 def _poses(character, n: int = 40, seed: int = 0) -> np.ndarray:
@@ -103,69 +100,6 @@ def test_subset(small_db: MotionDatabase) -> None:
         small_db.subset([])
 
 
-def test_save_load_roundtrip(small_db: MotionDatabase, character, tmp_path: Path) -> None:
-    path = small_db.save(tmp_path / "db.npz")
-    db = MotionDatabase.load(path, character)
-    np.testing.assert_array_equal(db.poses, small_db.poses)
-    np.testing.assert_array_equal(db.gli, small_db.gli)
-    np.testing.assert_allclose(db.points, small_db.points)
-    assert db.sources == ["a", "b"]
-    np.testing.assert_array_equal(db.record_source, small_db.record_source)
-    np.testing.assert_array_equal(db.record_frame, small_db.record_frame)
-    assert db.scene == "basic"
-    with np.load(path, allow_pickle=False) as z:  # no object arrays anywhere
-        assert int(z["format_version"]) == FORMAT_VERSION
-        assert all(z[k].dtype != object for k in z.files)
-    assert not list(tmp_path.glob(".*tmp"))
-
-
-def _rewrite(src: Path, dst: Path, **changes) -> Path:
-    with np.load(src, allow_pickle=False) as z:
-        data = {k: z[k] for k in z.files}
-    for k, v in changes.items():
-        if v is None:
-            data.pop(k)
-        else:
-            data[k] = v
-    np.savez(dst, **data)
-    return dst
-
-
-def test_load_refuses_other_version_model_and_garbage(small_db, character, tmp_path) -> None:
-    good = small_db.save(tmp_path / "db.npz")
-    with pytest.raises(DatabaseError, match="version 99"):
-        MotionDatabase.load(_rewrite(good, tmp_path / "v.npz",
-                                     format_version=np.array(99)), character)
-    names = np.array(list(character.joint_names[:-1]) + ["tail_rx"])
-    with pytest.raises(DatabaseError, match="another model"):
-        MotionDatabase.load(_rewrite(good, tmp_path / "m.npz", joint_names=names), character)
-    gli = small_db.gli + 0.5  # same joints, other geometry
-    with pytest.raises(DatabaseError, match="another model geometry"):
-        MotionDatabase.load(_rewrite(good, tmp_path / "g.npz", gli=gli), character)
-    with pytest.raises(DatabaseError, match="missing 'poses'"):
-        MotionDatabase.load(_rewrite(good, tmp_path / "p.npz", poses=None), character)
-    junk = tmp_path / "junk.npz"
-    junk.write_bytes(b"not a zip file at all")
-    with pytest.raises(DatabaseError, match="junk.npz"):
-        MotionDatabase.load(junk, character)
-    with pytest.raises(DatabaseError, match="no such"):
-        MotionDatabase.load(tmp_path / "absent.npz", character)
-
-
-def test_failed_save_does_not_clobber(small_db, character, tmp_path, monkeypatch) -> None:
-    path = small_db.save(tmp_path / "db.npz")
-    before = path.read_bytes()
-
-    def boom(*args, **kwargs):
-        raise OSError("disk full")
-
-    monkeypatch.setattr(np, "savez_compressed", boom)
-    with pytest.raises(DatabaseError, match="disk full"):
-        small_db.subset([0]).save(path)
-    assert path.read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["db.npz"]  # no temp left
-
-
 OBJECT_XML = """<mujoco model="bar">
   <worldbody>
     <body name="bar" pos="0.3 0 0">
@@ -231,73 +165,6 @@ def test_shipped_default_is_not_stale(kind) -> None:
     assert db.provenance["library_version"] == library.LIBRARY_VERSION
 
 
-def test_normalized_is_stored_not_inferred_from_the_scene(character, tmp_path) -> None:
-    q = _poses(character, 8)
-    placed = MotionDatabase.from_poses(q, character, scene="basic", normalize=False,
-                                       filter_threshold=None)
-    assert not placed.normalized
-    np.testing.assert_allclose(placed.poses, q)
-    norm = MotionDatabase.from_poses(q, character, filter_threshold=None)
-    assert norm.normalized and norm.subset([0, 1]).normalized
-    for db in (placed, norm):
-        back = MotionDatabase.load(db.save(tmp_path / "n.npz"), character)
-        assert back.normalized == db.normalized
-    # a file claiming normalized records that are not is refused
-    bad = _rewrite(placed.save(tmp_path / "p.npz"), tmp_path / "bad.npz",
-                   normalized=np.array(True))
-    with pytest.raises(DatabaseError, match="bad.npz.*normalized"):
-        MotionDatabase.load(bad, character)
-
-
-@pytest.mark.parametrize("normalize", [True, False])
-def test_version_1_files_infer_normalized_from_the_data(character, tmp_path, normalize) -> None:
-    db = MotionDatabase.from_poses(_poses(character, 8), character, normalize=normalize,
-                                   filter_threshold=None)
-    old = _rewrite(db.save(tmp_path / "db.npz"), tmp_path / "v1.npz",
-                   format_version=np.array(1), normalized=None, provenance_keys=None,
-                   provenance_values=None, import_stat_keys=None, import_stat_values=None)
-    assert MotionDatabase.load(old, character).normalized is normalize
-
-
-def _damaged(good: Path, dst: Path, how: str) -> Path:
-    data = bytearray(good.read_bytes())
-    if how == "truncated":
-        data = data[: len(data) // 2]
-    elif how == "bit-flipped":
-        for i in range(200, len(data) - 200, 997):
-            data[i] ^= 0x10
-    else:
-        data = bytearray()
-    dst.write_bytes(bytes(data))
-    return dst
-
-
-@pytest.mark.parametrize("how", ["truncated", "bit-flipped", "empty"])
-def test_damaged_file_is_one_typed_line_naming_it(small_db, character, tmp_path, how,
-                                                  capsys) -> None:
-    bad = _damaged(small_db.save(tmp_path / "db.npz"), tmp_path / f"{how}.npz", how)
-    with pytest.raises(DatabaseError) as err:
-        MotionDatabase.load(bad, character)
-    assert str(bad) in str(err.value) and "\n" not in str(err.value)
-    with pytest.raises(DatabaseError, match=f"{how}.npz"):
-        _cli(["db", "info", str(bad)])
-
-
-def test_build_checks_the_output_path_before_the_work(tmp_path, monkeypatch) -> None:
-    def no_work(*args, **kwargs):
-        raise AssertionError("the work started before the output path was checked")
-
-    monkeypatch.setattr(MotionDatabase, "generate_default", no_work)
-    cases = [(tmp_path / "absent" / "x.npz", "no such folder"), (tmp_path, "is a folder")]
-    if Path("/proc").is_dir():
-        cases.append((Path("/proc/x.npz"), "cannot write"))  # unwritable even for root
-    for out, problem in cases:
-        with pytest.raises(DatabaseError, match=problem) as err:
-            _cli(["db", "build", "--source", "default:ladder", "-o", str(out), "-q"])
-        assert str(out) in str(err.value)
-    assert sorted(tmp_path.iterdir()) == []
-
-
 def test_from_mocap_errors(tmp_path: Path, character) -> None:
     with pytest.raises(MotionFileError, match="no such file"):
         MotionDatabase.from_mocap([tmp_path / "none.bvh"], character)
@@ -306,25 +173,6 @@ def test_from_mocap_errors(tmp_path: Path, character) -> None:
         MotionDatabase.from_mocap([tmp_path / "x.txt"], character)
     with pytest.raises(DatabaseError, match="no .amc/.bvh files"):
         MotionDatabase.from_mocap(tmp_path, character)
-
-
-def _cli(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="topoik")
-    db_cli.add_subcommands(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
-def test_cli_build_and_info(tmp_path: Path, capsys) -> None:
-    if not (CMU / "bvh" / "01_01.bvh").is_file():
-        pytest.skip("CMU mocap not found at ../shared/data/cmu")
-    out = tmp_path / "db.npz"
-    assert _cli(["db", "build", "--source", f"bvh:{CMU / 'bvh' / '01_01.bvh'}", "-o", str(out),
-                 "--subsample", "8", "-q"]) == 0
-    assert out.is_file()
-    assert _cli(["db", "info", str(out), "--audit-max", "200"]) == 0
-    text = capsys.readouterr().out
-    assert "01_01" in text and "GLI ranges" in text and "penetration" in text
 
 
 def test_cmu_filter_reduction(character) -> None:
@@ -350,30 +198,6 @@ def test_records_between_follow_the_clip_either_way(character) -> None:
     np.testing.assert_array_equal(db.records_between(0, 0), [0, 2])  # back to frame 0
     np.testing.assert_array_equal(db.records_between(1, 3), [1, 4])  # only clip "b"
     np.testing.assert_array_equal(db.records_between(3, 9), [3])
-
-
-def test_resolving_import_reports_and_raw_keeps_frames(tmp_path: Path, capsys) -> None:
-    """`db build` resolves contacts by default and says so (build summary, db info);
-    `--raw` keeps every retargeted frame."""
-    clips = sorted((CMU / "asfamc").glob("*/*.amc"))
-    if not clips:
-        pytest.skip("CMU mocap not found at ../shared/data/cmu")
-    src = f"asfamc:{clips[0].parent}"
-    out, raw = tmp_path / "db.npz", tmp_path / "raw.npz"
-    assert _cli(["db", "build", "--source", src, "-o", str(out), "--subsample", "8",
-                 "--threshold", "0"]) == 0
-    printed = capsys.readouterr()
-    assert "moved out of penetration" in printed.out
-    assert "importing: " in printed.err and " files in " in printed.err  # progress
-    assert _cli(["db", "build", "--source", src, "-o", str(raw), "--subsample", "8",
-                 "--threshold", "0", "--raw", "-q"]) == 0
-    db, rdb = MotionDatabase.load(out), MotionDatabase.load(raw)
-    st = db.import_stats
-    assert rdb.import_stats == {} and st["frames"] == len(rdb)
-    assert len(db) == st["frames"] - st["dropped"]
-    assert 0 <= st["median_displacement_m"] <= st["max_displacement_m"] <= 0.05 + 1e-9
-    assert _cli(["db", "info", str(out), "--no-audit"]) == 0
-    assert f"{int(st['frames'])} frames imported" in capsys.readouterr().out
 
 
 def test_progress_lines_in_a_log(capsys, monkeypatch) -> None:
