@@ -1,8 +1,10 @@
+"""qp.py: the KKT solve of eq. 13 (solve_kkt) and the refinement QP (solve_qp, against daqp)."""
+
 import daqp
 import numpy as np
 import pytest
 
-from topoik_robot.qp import solve_qp
+from topoik_robot.qp import solve_kkt, solve_qp
 
 
 def _problem(rng, n=20, m=15, active=5):
@@ -49,3 +51,37 @@ def test_infeasible_rows_are_softened():
     b = np.array([1.0, 1.0])  # x0 >= 1 and x0 <= -1: no point satisfies both
     x, soft = solve_qp(h, f, np.full(n, -5.0), np.full(n, 5.0), a, b)
     assert soft and np.isfinite(x).all()
+
+
+def test_kkt_solution_meets_constraints_and_minimizes_energy():
+    rng = np.random.default_rng(5)
+    m, b = rng.normal(size=(40, 12)), rng.normal(size=40)
+    h_mat, h = rng.normal(size=(4, 12)), rng.normal(size=4)
+    q, g = m.T @ m, m.T @ b  # the energy ||M dl - b||^2 by its normal equations
+    dl, rank, fallback = solve_kkt(q, g, h_mat, h)
+    assert rank == 4 and not fallback
+    np.testing.assert_allclose(h_mat @ dl, h, atol=1e-9)
+    # any feasible perturbation (in the null space of H) does not lower the energy
+    null = np.linalg.svd(h_mat)[2][4:].T
+    e0 = np.sum((m @ dl - b) ** 2)
+    for _ in range(10):
+        assert np.sum((m @ (dl + null @ rng.normal(size=8) * 1e-2) - b) ** 2) >= e0 - 1e-12
+    # duplicated (rank-deficient) constraints: same answer via the fallback
+    dl2, rank2, fallback2 = solve_kkt(q, g, np.vstack([h_mat, h_mat[:1]]), np.r_[h, h[:1]])
+    assert rank2 == 4 and fallback2
+    np.testing.assert_allclose(dl2, dl, atol=1e-5)
+
+
+def test_kkt_without_positive_definite_energy_matches_the_full_system():
+    """Q not positive definite (its Cholesky fails): LU instead, the same stationary point
+    as eq. 13 solved as one (u + c) system. H avoids Q's negative directions, so the Schur
+    complement stays positive definite and no damping is involved."""
+    rng = np.random.default_rng(6)
+    q = np.diag([2.0, -1.0, 3.0, 0.5, -0.2])
+    g = rng.normal(size=5)
+    h_mat, h = rng.normal(size=(2, 5)) * [1.0, 0.0, 1.0, 1.0, 0.0], rng.normal(size=2)
+    dl, rank, fallback = solve_kkt(q, g, h_mat, h, ridge=0.0)
+    full = np.block([[q, h_mat.T], [h_mat, np.zeros((2, 2))]])
+    ref = np.linalg.solve(full, np.concatenate([g, h]))[:5]
+    assert rank == 2 and not fallback
+    np.testing.assert_allclose(dl, ref, atol=1e-10)
