@@ -7,6 +7,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import numpy as np
 import pytest
 
 from topoik_robot._resources import cmu_dir as _cmu_dir
@@ -20,6 +21,27 @@ def character():
     from topoik_robot import Character
 
     return Character()
+
+
+def random_poses(character, n: int = 40, seed: int = 0) -> np.ndarray:
+    """Distinct random in-range poses (standing root)."""
+    rng = np.random.default_rng(seed)
+    q = np.tile(character.standing_pose(), (n, 1))
+    lo, hi = character.ranges[:, 0], character.ranges[:, 1]
+    q[:, character.hinge_qpos] = rng.uniform(0.6 * lo, 0.6 * hi, size=(n, lo.size))
+    q[:, 0:2] = rng.uniform(-2, 2, size=(n, 2))
+    yaw = rng.uniform(-np.pi, np.pi, n)
+    q[:, 3:7] = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], axis=1)
+    return q
+
+
+@pytest.fixture(scope="module")
+def small_db(character):
+    """A 40-record database of random poses from two sources, unfiltered."""
+    from topoik_robot import MotionDatabase
+
+    return MotionDatabase.from_poses(random_poses(character), character, sources=["a", "b"],
+                                     record_source=[0] * 20 + [1] * 20, filter_threshold=None)
 
 
 @pytest.fixture(scope="session")

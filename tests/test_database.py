@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CMU
+from conftest import CMU, random_poses
 
 from topoik_robot.database import (
     DEFAULT_THRESHOLD,
@@ -18,24 +18,6 @@ from topoik_robot.database import (
 )
 from topoik_robot.errors import DatabaseError, MotionFileError
 from topoik_robot.scenes import LIBRARY_THRESHOLD, SCENES
-
-
-def _poses(character, n: int = 40, seed: int = 0) -> np.ndarray:
-    """Distinct random in-range poses (standing root)."""
-    rng = np.random.default_rng(seed)
-    q = np.tile(character.standing_pose(), (n, 1))
-    lo, hi = character.ranges[:, 0], character.ranges[:, 1]
-    q[:, character.hinge_qpos] = rng.uniform(0.6 * lo, 0.6 * hi, size=(n, lo.size))
-    q[:, 0:2] = rng.uniform(-2, 2, size=(n, 2))
-    yaw = rng.uniform(-np.pi, np.pi, n)
-    q[:, 3:7] = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], axis=1)
-    return q
-
-
-@pytest.fixture(scope="module")
-def small_db(character) -> MotionDatabase:
-    return MotionDatabase.from_poses(_poses(character), character, sources=["a", "b"],
-                                     record_source=[0] * 20 + [1] * 20, filter_threshold=None)
 
 
 def test_records_and_normalization(small_db: MotionDatabase, character) -> None:
@@ -54,7 +36,7 @@ def test_records_and_normalization(small_db: MotionDatabase, character) -> None:
 
 
 def test_filter_removes_near_duplicates_keeps_distinct(character) -> None:
-    base = _poses(character, 30, seed=3)
+    base = random_poses(character, 30, seed=3)
     rng = np.random.default_rng(4)
     jitter = base + np.concatenate([np.zeros((30, 7)),
                                     rng.normal(0, 1e-3, (30, character.nq - 7))], axis=1)
@@ -80,10 +62,10 @@ def test_filter_indices_matches_brute_force() -> None:
     np.testing.assert_array_equal(keep, kept)
 
 
-def test_empty_and_bad_poses(character) -> None:
+def test_empty_and_badrandom_poses(character) -> None:
     with pytest.raises(DatabaseError, match="empty"):
         MotionDatabase.from_poses(np.zeros((0, character.nq)), character)
-    bad = _poses(character, 2)
+    bad = random_poses(character, 2)
     bad[1, 9] = np.nan
     with pytest.raises(DatabaseError, match="non-finite"):
         MotionDatabase.from_poses(bad, character)
@@ -118,7 +100,7 @@ OBJECT_XML = """<mujoco model="bar">
 def test_object_gli_from_mjcf(character, tmp_path: Path) -> None:
     scene = tmp_path / "bar.xml"
     scene.write_text(OBJECT_XML)
-    q = _poses(character, 6)
+    q = random_poses(character, 6)
     db = MotionDatabase.from_poses(q, character, scene=scene, filter_threshold=None)
     assert db.object_gli is not None and db.object_gli.shape == (6, 5 * 2)
     np.testing.assert_allclose(db.poses, q)  # object scenes are stored as given
@@ -198,17 +180,3 @@ def test_records_between_follow_the_clip_either_way(character) -> None:
     np.testing.assert_array_equal(db.records_between(0, 0), [0, 2])  # back to frame 0
     np.testing.assert_array_equal(db.records_between(1, 3), [1, 4])  # only clip "b"
     np.testing.assert_array_equal(db.records_between(3, 9), [3])
-
-
-def test_progress_lines_in_a_log(capsys, monkeypatch) -> None:
-    """Long work is never silent: in a log (stderr not a terminal) a line per interval and
-    one at the end; nothing when disabled."""
-    from topoik_robot import _progress
-
-    monkeypatch.setattr(_progress, "_LOG_EVERY", 0.0)
-    assert list(_progress.progress(range(5), "stage", unit="clip")) == list(range(5))
-    lines = capsys.readouterr().err.splitlines()
-    assert lines[0] == "stage: 1/5 clips" and lines[-1].startswith("stage: 5/5 clips in ")
-    assert "\r" not in "".join(lines)
-    assert list(_progress.progress(range(5), "quiet", enabled=False)) == list(range(5))
-    assert capsys.readouterr().err == ""

@@ -7,15 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import test_database
-from test_database import _poses
+from conftest import random_poses
 
 from topoik_robot.cli import build_parser
 from topoik_robot.database import MotionDatabase
 from topoik_robot.database_file import FORMAT_VERSION
 from topoik_robot.errors import DatabaseError
-
-small_db = test_database.small_db  # the same fixture: 40 random poses of two clips
 
 
 def test_save_load_roundtrip(small_db: MotionDatabase, character, tmp_path: Path) -> None:
@@ -82,7 +79,7 @@ def test_failed_save_does_not_clobber(small_db, character, tmp_path, monkeypatch
 
 
 def test_normalized_is_stored_not_inferred_from_the_scene(character, tmp_path) -> None:
-    q = _poses(character, 8)
+    q = random_poses(character, 8)
     placed = MotionDatabase.from_poses(q, character, scene="basic", normalize=False,
                                        filter_threshold=None)
     assert not placed.normalized
@@ -101,7 +98,7 @@ def test_normalized_is_stored_not_inferred_from_the_scene(character, tmp_path) -
 
 @pytest.mark.parametrize("normalize", [True, False])
 def test_version_1_files_infer_normalized_from_the_data(character, tmp_path, normalize) -> None:
-    db = MotionDatabase.from_poses(_poses(character, 8), character, normalize=normalize,
+    db = MotionDatabase.from_poses(random_poses(character, 8), character, normalize=normalize,
                                    filter_threshold=None)
     old = _rewrite(db.save(tmp_path / "db.npz"), tmp_path / "v1.npz",
                    format_version=np.array(1), normalized=None, provenance_keys=None,

@@ -29,3 +29,19 @@ def test_edit_bad_script(tmp_path, capsys):
     f.write_text('[[move]]\nhandle = "tail"\nto = [0, 0, 1]\n')
     assert topoik(["edit", "--script", str(f)]) == 1
     assert "tail" in capsys.readouterr().err
+
+
+def test_edit_viewer_failure_is_exit_3(monkeypatch, capsys):
+    """A window that cannot open (GLFW/GL errors come as plain exceptions) is a one-line
+    error and exit status 3, whatever the exception's type or text."""
+    import mujoco.viewer
+
+    def no_window(*args, **kwargs):
+        raise OSError("something below the viewer failed")
+
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", no_window)
+    assert topoik(["edit", "--duration", "1"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "the viewer could not start: something below the viewer failed" in err

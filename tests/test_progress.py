@@ -1,0 +1,15 @@
+"""_progress: long work is never silent, and one line per interval in a log."""
+
+from topoik_robot import _progress
+
+
+def test_progress_lines_in_a_log(capsys, monkeypatch) -> None:
+    """Long work is never silent: in a log (stderr not a terminal) a line per interval and
+    one at the end; nothing when disabled."""
+    monkeypatch.setattr(_progress, "_LOG_EVERY", 0.0)
+    assert list(_progress.progress(range(5), "stage", unit="clip")) == list(range(5))
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "stage: 1/5 clips" and lines[-1].startswith("stage: 5/5 clips in ")
+    assert "\r" not in "".join(lines)
+    assert list(_progress.progress(range(5), "quiet", enabled=False)) == list(range(5))
+    assert capsys.readouterr().err == ""
