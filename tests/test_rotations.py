@@ -46,3 +46,32 @@ def test_cmu_to_mujoco_is_a_proper_rotation():
     np.testing.assert_allclose(R.CMU_TO_MUJOCO @ R.CMU_TO_MUJOCO.T, np.eye(3))
     assert np.linalg.det(R.CMU_TO_MUJOCO) == pytest.approx(1.0)
     np.testing.assert_array_equal(R.CMU_TO_MUJOCO @ [1.0, 2.0, 3.0], [3.0, 1.0, 2.0])
+
+
+def test_wrap_degrees():
+    np.testing.assert_allclose(R.wrap_degrees([180, -180, 190, -190, 540, 0.5]),
+                               [180, 180, -170, 170, 180, 0.5])
+
+
+def test_axis_angle_product_is_the_product_of_the_hinges():
+    rng = np.random.default_rng(2)
+    axes = Rotation.random(3, random_state=3).as_matrix()[:, 0]  # three unit axes
+    ang = rng.uniform(-3, 3, (5, 3))
+    want = [R.axis_angle_matrix(axes[0], a[:1]) @ R.axis_angle_matrix(axes[1], a[1:2])
+            @ R.axis_angle_matrix(axes[2], a[2:]) for a in ang]
+    np.testing.assert_allclose(R.axis_angle_product(axes, ang), np.concatenate(want), atol=1e-12)
+    np.testing.assert_array_equal(R.axis_angle_product(axes[:0], ang[:, :0]),
+                                  np.broadcast_to(np.eye(3), (5, 3, 3)))
+
+
+def test_nearest_axis_angle_recovers_a_rotation_about_the_axis():
+    """Exact for a rotation about the axis; for a perturbed one, no nearby angle is nearer."""
+    axis = np.array([0.6, 0.0, 0.8])
+    theta = np.array([-2.5, -0.3, 0.0, 1.2, 3.0])
+    rot = R.axis_angle_matrix(axis, theta)
+    np.testing.assert_allclose(R.nearest_axis_angle(rot, axis), theta, atol=1e-12)
+    noisy = rot @ Rotation.from_rotvec([0.05, -0.08, 0.02]).as_matrix()
+    best = R.nearest_axis_angle(noisy, axis)
+    err = lambda a: np.linalg.norm(R.axis_angle_matrix(axis, a) - noisy, axis=(1, 2))  # noqa: E731
+    for d in (-1e-3, 1e-3):
+        assert np.all(err(best) <= err(best + d))

@@ -16,6 +16,12 @@ from scipy.spatial.transform import Rotation
 CMU_TO_MUJOCO = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 
+# ----------------------------------------------------------------------------- angles
+def wrap_degrees(a: np.ndarray) -> np.ndarray:
+    """Wrap angles (degrees, any shape) into (-180, 180]."""
+    return 180.0 - np.mod(180.0 - np.asarray(a, dtype=float), 360.0)
+
+
 # ----------------------------------------------------------------------------- matrices
 def axis_rotation(axis: str, angle: np.ndarray | float) -> np.ndarray:
     """Rotations about coordinate axis ``"X"``, ``"Y"`` or ``"Z"``: angle (...,) -> (..., 3, 3)."""
@@ -63,6 +69,25 @@ def axis_angle_matrix(axis: np.ndarray, theta: np.ndarray) -> np.ndarray:
     k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
     s, c = np.sin(theta)[:, None, None], np.cos(theta)[:, None, None]
     return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+
+def axis_angle_product(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """``R(axes[0], angles[:, 0]) @ R(axes[1], angles[:, 1]) @ ...``: the rotation of a chain
+    of hinges on one body. axes (k, 3) unit, angles (T, k) -> (T, 3, 3) (identity for k = 0)."""
+    out = np.broadcast_to(np.eye(3), (angles.shape[0], 3, 3)).copy()
+    for i in range(angles.shape[1]):
+        out = out @ axis_angle_matrix(axes[i], angles[:, i])
+    return out
+
+
+def nearest_axis_angle(target: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Angles (T,) of the rotations about unit ``axis`` (3,) nearest (Frobenius) to the
+    matrices ``target`` (T, 3, 3): ``atan2(w . a, tr R - a^T R a)``, w the skew part of R."""
+    w = np.stack([target[:, 2, 1] - target[:, 1, 2], target[:, 0, 2] - target[:, 2, 0],
+                  target[:, 1, 0] - target[:, 0, 1]], axis=1)
+    tr = np.trace(target, axis1=1, axis2=2)
+    eme = np.einsum("i,tij,j->t", axis, target, axis)
+    return np.arctan2(w @ axis, tr - eme)
 
 
 def matrix_to_quat(rot: np.ndarray) -> np.ndarray:

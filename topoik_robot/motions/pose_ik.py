@@ -1,20 +1,27 @@
-"""Small damped-least-squares IK used to author keyframes of the embedded motion library.
+"""Small damped-least-squares IK for authoring and retargeting, not the paper's solver.
 
-Places named points of a :class:`~topoik_robot.character.Character` (sites or body
-origins, e.g. ``"rhand"``, ``"rradius"`` (the elbow), ``"body:rhand"`` (the wrist)) at
-world targets (metres) by moving a chosen subset of hinges and, optionally, the root.
-Not the paper's solver: a plain authoring tool, run once per keyframe.
+:meth:`PoseIK.solve` places named points of a :class:`~topoik_robot.character.Character`
+(sites or body origins, e.g. ``"rhand"``, ``"rradius"`` (the elbow), ``"body:rhand"``
+(the wrist)) at world targets (metres) by moving a chosen subset of hinges and,
+optionally, the root; it authors the keyframes of the embedded motion library, one pose
+at a time, and can push limbs out of contact in a scene (:class:`Clearance`).
+:meth:`PoseIK.reach_hand` moves one arm's hand joint toward targets for a batch of
+poses at once (analytic arm kinematics, vectorized over frames); retargeting uses it to
+keep where a hand is relative to the body (:mod:`.hand_relations`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from ..audit import scene_path
 from ..character import Character
+from ..rotations import axis_angle_matrix, axis_angle_product
+from ..scenes import scene_path
+from .conventions import Bone, bone_layout
 
 #: hinges of each limb chain, by prefix (clavicle to hand, femur to toes)
 ARM = ("clavicle_rz", "clavicle_ry", "humerus_rz", "humerus_ry", "humerus_rx", "radius_rx",
@@ -74,6 +81,41 @@ class Clearance:
         if not jrows:
             return np.zeros((0, dofs.size)), np.zeros(0), 0.0
         return np.array(jrows), np.array(defs), deepest
+
+
+@dataclass(frozen=True)
+class _Arm:
+    """The bones of one arm, shoulder (humerus) to hand, and the humanoid's model."""
+
+    humerus: Bone
+    radius: Bone
+    wrist: Bone
+    hand: Bone
+    body_pos: np.ndarray  # (nbody, 3) body origins in their parents' frames, metres
+
+
+def _arm_fk(arm: _Arm, r_clav: np.ndarray, p_sh: np.ndarray,
+            ang: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hand-joint position (T, 3) for humerus (3) + radius (1) + wrist angles ``ang``
+    (T, 4 + k), given the clavicle's world rotation (T, 3, 3) and the shoulder (humerus
+    origin) (T, 3); and its Jacobian (T, 3, 4) in the humerus and radius angles."""
+    hum, rad = arm.humerus, arm.radius
+    r = r_clav
+    axes, pivots = [], []
+    for i in range(3):
+        axes.append(r @ hum.axes[i])
+        pivots.append(p_sh)
+        r = r @ axis_angle_matrix(hum.axes[i], ang[:, i])
+    p_el = p_sh + r @ arm.body_pos[rad.body]
+    axes.append(r @ rad.axes[0])
+    pivots.append(p_el)
+    r = r @ axis_angle_matrix(rad.axes[0], ang[:, 3])
+    p_wr = p_el + r @ arm.body_pos[arm.wrist.body]
+    r = r @ axis_angle_product(arm.wrist.axes, ang[:, 4:])
+    p_hand = p_wr + r @ arm.body_pos[arm.hand.body]
+    jac = np.stack([np.cross(ax, p_hand - pv) for ax, pv in zip(axes, pivots, strict=True)],
+                   axis=2)
+    return p_hand, jac
 
 
 class PoseIK:
@@ -152,3 +194,37 @@ class PoseIK:
             dq[dofs] = step
             q = c.clip_to_ranges(c.integrate(q, dq))
         return q, err
+
+    def reach_hand(self, poses: np.ndarray, side: str, goal: np.ndarray, *,
+                   iterations: int = 12, damping: float = 0.03) -> np.ndarray:
+        """Poses (B, nq) with the humerus (3) and radius (1) hinges of arm ``side``
+        (``"l"``/``"r"``) moved so its hand joint (the origin of body ``<side>hand``)
+        approaches ``goal`` (B, 3), metres.
+
+        Damped least squares (``dq = J^T (J J^T + damping^2 I)^-1 e``) on the analytic
+        arm chain, all poses at once, hinge ranges kept each step; the clavicle, wrist and
+        hand keep their angles. Purely kinematic: no collision geometry.
+        """
+        lay = bone_layout(self.char)
+        hum, rad, wri, hand = (lay.by_name[f"{side}{n}"]
+                               for n in ("humerus", "radius", "wrist", "hand"))
+        arm = _Arm(hum, rad, wri, hand, self.char.model.body_pos)
+        clavicle = lay.by_name[f"{side}clavicle"].body
+        q = np.array(poses, dtype=float)
+        r_clav, p_sh = np.empty((len(q), 3, 3)), np.empty((len(q), 3))
+        for i, x in enumerate(q):
+            d = self.char.kinematics(x)
+            r_clav[i] = d.xmat[clavicle].reshape(3, 3)
+            p_sh[i] = d.xpos[hum.body]
+        cols = np.concatenate([hum.qpos, rad.qpos, wri.qpos])
+        lo = np.concatenate([hum.lo, rad.lo, wri.lo])[:4]
+        hi = np.concatenate([hum.hi, rad.hi, wri.hi])[:4]
+        ang = q[:, cols]
+        for _ in range(iterations):
+            p, jac = _arm_fk(arm, r_clav, p_sh, ang)
+            err = goal - p
+            jjt = jac @ np.swapaxes(jac, 1, 2) + damping ** 2 * np.eye(3)
+            step = np.einsum("tji,tj->ti", jac, np.linalg.solve(jjt, err[..., None])[..., 0])
+            ang[:, :4] = np.clip(ang[:, :4] + step, lo, hi)
+        q[:, cols] = ang
+        return q

@@ -6,12 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CMU
 
-from topoik_robot._resources import cmu_dir
 from topoik_robot.errors import MotionFileError
 from topoik_robot.motions import read_amc, read_asf, retarget_amc
-
-CMU = cmu_dir()
 
 ASF = """# tiny skeleton
 :version 1.10

@@ -6,13 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CMU
 
-from topoik_robot._resources import cmu_dir
 from topoik_robot.errors import MotionFileError
 from topoik_robot.motions import read_bvh, retarget_bvh
-from topoik_robot.motions.retarget import BVH_TO_ASF, U
-
-CMU = cmu_dir()
+from topoik_robot.motions.conventions import BVH_TO_ASF, U
 
 BVH = """HIERARCHY
 ROOT Hips

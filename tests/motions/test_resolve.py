@@ -10,13 +10,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from conftest import CMU
 
-from topoik_robot._resources import cmu_dir
 from topoik_robot.audit import ContactAudit
 from topoik_robot.motions import retarget_file
 from topoik_robot.motions.resolve import MAX_DISPLACEMENT, ImportResolver
-
-CMU = cmu_dir()
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,116 @@
+"""Frame conventions and joint maps shared by the ASF/AMC and BVH retargeting.
+
+CMU files are Y-up facing +z, lengths in (1/0.45) inch; the humanoid is Z-up facing +x,
+lengths in metres. A CMU vector (x, y, z) is ``U @ v = (z, x, y)`` here.
+
+The humanoid's bones are its bodies; a bone's hinges are named ``<body>_<dof>`` (``rx``,
+``ry``, ``rz``: rotations about the bone's axis frame, declared z, y, x so that a body's
+local rotation is ``C Rz Ry Rx C^T``, the Acclaim convention). :class:`BoneLayout` reads
+them, with their qpos addresses, axes and ranges, from the model once per character.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..character import Character
+from ..errors import ModelError
+from ..rotations import CMU_TO_MUJOCO
+
+#: CMU (x, y, z) -> MuJoCo (z, x, y).
+U = CMU_TO_MUJOCO
+#: metres per CMU length unit ((1/0.45) inch).
+CMU_UNIT = 0.0254 / 0.45
+
+#: cgspeed BVH joint name -> ASF bone name (the 31-joint CMU skeleton).
+BVH_TO_ASF: dict[str, str] = {
+    "Hips": "root", "LowerBack": "lowerback", "Spine": "upperback", "Spine1": "thorax",
+    "Neck": "lowerneck", "Neck1": "upperneck", "Head": "head",
+}
+for _s, _side in (("L", "Left"), ("R", "Right")):
+    _l = _s.lower()
+    BVH_TO_ASF.update({
+        f"{_s}HipJoint": f"{_l}hipjoint", f"{_side}UpLeg": f"{_l}femur",
+        f"{_side}Leg": f"{_l}tibia", f"{_side}Foot": f"{_l}foot",
+        f"{_side}ToeBase": f"{_l}toes", f"{_side}Shoulder": f"{_l}clavicle",
+        f"{_side}Arm": f"{_l}humerus", f"{_side}ForeArm": f"{_l}radius",
+        f"{_side}Hand": f"{_l}wrist", f"{_side}FingerBase": f"{_l}hand",
+        f"{_s}Fingers": f"{_l}fingers", f"{_s}Thumb": f"{_l}thumb",
+        f"{_side}HandIndex1": f"{_l}fingers",
+    })
+
+
+@dataclass(frozen=True)
+class Bone:
+    """One humanoid body and its hinges (angles in radians)."""
+
+    name: str
+    body: int  # MuJoCo body id
+    parent: str  # humanoid parent body name ("" for root)
+    dofs: tuple[str, ...]  # in declaration (= qpos) order, e.g. ("rz", "ry", "rx")
+    qpos: np.ndarray  # (k,) qpos address per dof
+    axes: np.ndarray  # (k, 3) hinge axes in the body frame
+    lo: np.ndarray  # (k,) radians
+    hi: np.ndarray  # (k,) radians
+
+
+class BoneLayout:
+    """The humanoid's bones (bodies, parents before children), their hinges and leg
+    length, from the model. Use :func:`bone_layout` for the one of a character."""
+
+    def __init__(self, character: Character) -> None:
+        m = character.model
+        self.character = character
+        self.bones: list[Bone] = []
+        for b in range(1, m.nbody):
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)
+            par = "" if m.body_parentid[b] == 0 else mujoco.mj_id2name(
+                m, mujoco.mjtObj.mjOBJ_BODY, int(m.body_parentid[b]))
+            jids = [j for j in range(m.njnt) if m.jnt_bodyid[j] == b
+                    and m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+            dofs = []
+            for j in jids:
+                jn = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+                if not jn.startswith(name + "_"):
+                    raise ModelError(f"hinge {jn!r} is not named <body>_<dof>")
+                dofs.append(jn[len(name) + 1:])
+            self.bones.append(Bone(
+                name=name, body=b, parent=par, dofs=tuple(dofs),
+                qpos=np.array([m.jnt_qposadr[j] for j in jids], dtype=int),
+                axes=np.array([m.jnt_axis[j] for j in jids], dtype=float).reshape(-1, 3),
+                lo=np.array([m.jnt_range[j][0] for j in jids], dtype=float),
+                hi=np.array([m.jnt_range[j][1] for j in jids], dtype=float),
+            ))
+            if np.any(m.body_quat[b] != np.array([1.0, 0, 0, 0])):
+                raise ModelError(f"body {name!r} has a rest rotation; retargeting needs "
+                                 "world-aligned body frames")
+        self.by_name = {bn.name: bn for bn in self.bones}
+        if "root" not in self.by_name:
+            raise ModelError("humanoid has no body named 'root'")
+        rest = character.default_pose()
+        pts = character.points(rest)
+
+        def z(name: str) -> float:
+            return float(pts[character.point_index(f"body:{name}"), 2])
+
+        try:
+            #: hip-to-ankle vertical extent at rest (m), the root-translation scale
+            self.leg = 0.5 * sum(z("root") - z(f"{s}foot") for s in "lr")
+        except Exception as exc:  # noqa: BLE001 - any missing body is a model error
+            raise ModelError(f"humanoid lacks leg bodies: {exc}") from exc
+
+
+#: One layout per live character (weak keys: a character that goes away takes its layout).
+_LAYOUTS: weakref.WeakKeyDictionary[Character, BoneLayout] = weakref.WeakKeyDictionary()
+
+
+def bone_layout(character: Character) -> BoneLayout:
+    """The :class:`BoneLayout` of ``character``, built on first use."""
+    lay = _LAYOUTS.get(character)
+    if lay is None:
+        lay = _LAYOUTS[character] = BoneLayout(character)
+    return lay
