@@ -14,10 +14,10 @@ import time
 
 import numpy as np
 
-from topoik_robot._resources import cmu_dir  # noqa: E402
-from topoik_robot.character import Character  # noqa: E402
-from topoik_robot.curves import BodyCurves  # noqa: E402
-from topoik_robot.database import MotionDatabase, filter_indices  # noqa: E402
+from topoik_robot._resources import cmu_dir
+from topoik_robot.character import Character
+from topoik_robot.curves import BodyCurves
+from topoik_robot.database import MotionDatabase, filter_indices
 
 CMU = cmu_dir()
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from topoik_robot import Character, ContactAudit, MotionDatabase, TopologyIK
 from topoik_robot._resources import cmu_dir
-from topoik_robot.motions.retarget import retarget_file
+from topoik_robot.motions import retarget_file
 
 EFFECTORS = ("head", "lhand", "rhand", "lfoot", "rfoot")
 

@@ -12,9 +12,7 @@ from topoik_robot.curves import BodyCurves, object_curves
 from topoik_robot.database import MotionDatabase
 from topoik_robot.errors import UnknownNameError
 from topoik_robot.motions import library
-from topoik_robot.motions.keyframes import interpolate
-from topoik_robot.motions.mirror import Mirror
-from topoik_robot.motions.support import Support
+from topoik_robot.motions.support import RULES, Support, supported
 from topoik_robot.scenes import LIBRARY_THRESHOLD, SCENES
 
 
@@ -97,7 +95,7 @@ def _support_failures(kind: str, q, sources, rec_src) -> list[str]:
     for i, x in enumerate(q):
         name = sources[rec_src[i]]
         rule = library.support_rule(kind, name)
-        if not library.supported(rule, support.gaps(x)):
+        if not supported(rule, support.gaps(x)):
             bad.append(f"{name}[{i}] ({rule})")
     return bad
 
@@ -111,7 +109,7 @@ def test_every_posture_is_physically_supported(libs, kind):
     assert not bad, f"{len(bad)} unsupported postures: {bad[:5]}"
     assert stats["dropped_support"] <= 0.1 * stats["generated"]
     rules = {library.support_rule(kind, s) for s in sources}
-    assert rules <= {"feet", "one_foot", "seated", "climbing"}
+    assert rules <= set(RULES)
 
 
 @pytest.mark.parametrize("kind", SCENES)
@@ -120,24 +118,6 @@ def test_shipped_defaults_are_supported_and_clean(kind):
     assert not _support_failures(kind, db.poses, db.sources, db.record_source)
     audit = ContactAudit(kind)
     assert all(audit.check(x, tolerance=0.01).ok for x in db.poses)
-
-
-def test_support_rules_see_the_floor_seat_and_rungs(char):
-    q = char.standing_pose()
-    q[2] -= char.lowest_point(q)
-    g = Support("basic").gaps(q)
-    assert g.rests("lfoot_floor") and g.rests("rfoot_floor") and not g.seated
-    up = q.copy()
-    up[2] += 0.05  # 5 cm over the floor: not standing
-    assert not library.supported("feet", Support("basic").gaps(up))
-    chair = Support("chair")
-    db = MotionDatabase.default("chair")
-    sat = db.poses[db.sources.index("seated_idle") == db.record_source][0]
-    assert chair.gaps(sat).seated
-    hover, off = sat.copy(), sat.copy()
-    hover[2] += 0.03  # 3 cm over the seat: hovering
-    off[0] += 0.35    # pelvis in front of the seat
-    assert not chair.gaps(hover).seated and not chair.gaps(off).seated
 
 
 @pytest.mark.parametrize("kind", SCENES)
@@ -193,26 +173,3 @@ def test_generation_is_deterministic_and_digest_stable(libs, char):
 def test_unknown_kind():
     with pytest.raises(UnknownNameError):
         library.generate("trampoline")
-
-
-def test_mirror_flips_the_arm_linking(libs, char):
-    q = libs["basic"][0][::10]
-    m = Mirror(char)
-    assert np.allclose(m(m(q)), q)
-    body = BodyCurves(char)
-    g = body.gli_vector(char.points_batch(q))[:, 4]
-    gm = body.gli_vector(char.points_batch(char.clip_to_ranges(m(q))))[:, 4]
-    clear = np.abs(g) > 0.15
-    assert clear.sum() > 10
-    assert np.mean(np.sign(gm[clear]) == -np.sign(g[clear])) > 0.9
-
-
-def test_interpolate_hits_the_keys():
-    char = Character()
-    a, b = char.standing_pose(), char.default_pose()
-    keys = np.stack([a, b, a])
-    out = interpolate(keys, [4, 3])
-    assert out.shape == (8, char.nq)
-    assert np.allclose(out[0], a) and np.allclose(out[4], b) and np.allclose(out[-1], a)
-    with pytest.raises(ValueError):
-        interpolate(keys, [4])

@@ -93,8 +93,8 @@ def _read_lines(path: Path, lines: list[str], skeleton: AsfSkeleton,
     current: dict[str, list[float]] | None = None
     current_line = 0
 
-    def close_frame(at_line: int) -> None:
-        missing = [n for n in order if n not in current]
+    def close_frame(frame: dict[str, list[float]]) -> None:
+        missing = [n for n in order if n not in frame]
         if missing:
             raise MotionFileError(
                 path, current_line,
@@ -102,7 +102,7 @@ def _read_lines(path: Path, lines: list[str], skeleton: AsfSkeleton,
                 + (" ..." if len(missing) > 4 else ""),
             )
         for n in order:
-            rows[n].append(current[n])
+            rows[n].append(frame[n])
 
     for lineno, raw in enumerate(lines, start=1):
         stripped = raw.strip()
@@ -111,7 +111,7 @@ def _read_lines(path: Path, lines: list[str], skeleton: AsfSkeleton,
         tokens = stripped.split()
         if len(tokens) == 1 and tokens[0].isdigit():
             if current is not None:
-                close_frame(lineno)
+                close_frame(current)
             number = int(tokens[0])
             if frame_numbers and number != frame_numbers[-1] + 1:
                 raise MotionFileError(
@@ -143,7 +143,7 @@ def _read_lines(path: Path, lines: list[str], skeleton: AsfSkeleton,
         current[name] = vals
     if current is None:
         raise MotionFileError(path, None, "no frames")
-    close_frame(len(lines))
+    close_frame(current)
     values = {n: np.asarray(rows[n], dtype=float).reshape(len(frame_numbers), widths[n])
               for n in order}
     return AmcMotion(path=path, values=values, frame_numbers=np.asarray(frame_numbers))

@@ -178,8 +178,7 @@ def read_asf(path: str | Path) -> AsfSkeleton:
             elif key == "limits" or (in_limits and key.startswith("(")):
                 in_limits = True
                 body = stripped[len("limits"):] if key == "limits" else stripped
-                body = body.replace("(", " ").replace(")", " ").split()
-                lo_hi = _floats(body, path, lineno, 2)
+                lo_hi = _floats(body.replace("(", " ").replace(")", " ").split(), path, lineno, 2)
                 bone["limits"].append((float(lo_hi[0]), float(lo_hi[1])))
             elif key in ("id", "bodymass", "cofmass"):
                 pass

@@ -239,7 +239,7 @@ def read_bvh(path: str | Path) -> BvhMotion:
         raise err(lineno, "frame time must be positive")
     n_ch = sum(len(j["channels"]) for j in joints)
     first = i + 1
-    rows = []
+    rows: list[tuple[int, list[str]]] = []  # (line number, values)
     for lineno in range(i + 1, n_lines + 1):
         text = lines[lineno - 1]
         if not text.strip():
@@ -264,8 +264,8 @@ def read_bvh(path: str | Path) -> BvhMotion:
                     raise err(ln, f"bad number {x!r}") from None
         raise
     if not np.all(np.isfinite(data)):
-        bad = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
-        raise err(rows[bad][0], "non-finite value")
+        bad_row = int(np.flatnonzero(~np.all(np.isfinite(data), axis=1))[0])
+        raise err(rows[bad_row][0], "non-finite value")
     out = [BvhJoint(name=j["name"], parent=j["parent"], offset=j["offset"],
                     channels=j["channels"], end_site=j["end_site"], line=j["line"])
            for j in joints]

@@ -2,22 +2,25 @@
 
 ``generate(kind)`` returns ``(poses (N, nq), sources, record_source (N,), record_frame (N,))``
 for ``kind`` in ``basic``, ``chair``, ``ladder``, deterministically (seeded), with no
-download. Each primitive is a short list of *key specs* (root placement, spine and neck
-angles, hand and foot targets); every key is authored by a small damped-least-squares IK
-(:mod:`.pose_ik`) that also pushes limbs out of contact in the kind's scene; keys are
-eased (:mod:`.keyframes`); each primitive is played in several seeded variations
-(amplitude, target jitter, timing) and, mirrored left-right (:mod:`.mirror`), once more
-as its own source ``<name>~mirror``. Every pose is finally judged by the joint ranges,
-by its primitive's physical support rule (:data:`SUPPORT_RULES`: seated on the seat,
-standing on the floor, climbing on the rungs; :mod:`.support`) and by
-:class:`~topoik_robot.audit.ContactAudit` (tolerance 1 cm); failures are dropped and
-counted (``generate(..., stats=d)`` fills ``d``). Seated postures and the repair of
-interpolated frames keep the authored root, so no pelvis slides off the seat.
+download. Each primitive (:mod:`.primitives`) is a short list of key specs; every key is
+authored by a small IK that also pushes limbs out of contact in the kind's scene
+(:mod:`.authoring`); keys are eased (:mod:`.keyframes`); each primitive is played in
+several seeded variations (amplitude, target jitter, timing) and, mirrored left-right
+(:mod:`.mirror`), once more as its own source ``<name>~mirror``. Every pose is finally
+judged by the joint ranges, by its primitive's physical support rule
+(:data:`SUPPORT_RULES`: seated on the seat, standing on the floor, climbing on the rungs;
+:mod:`.support`) and by :class:`~topoik_robot.audit.ContactAudit` (tolerance 1 cm);
+failures are dropped and counted (``generate(..., stats=d)`` fills ``d``). Seated
+postures and the repair of interpolated frames keep the authored root, so no pelvis
+slides off the seat.
 
 Placement: ``basic`` poses are normalized (root at x = y = 0, heading 0) and put on the
-floor; ``chair`` poses sit in ``scene_chair.xml`` (seat centred at the origin, sitter
-facing +x); ``ladder`` poses climb in ``scene_ladder.xml`` (rungs at x = 0.40 m).
-Angles in specs are degrees; positions metres.
+floor; ``chair`` poses sit in ``scene_chair.xml``; ``ladder`` poses climb in
+``scene_ladder.xml``.
+
+The shipped default databases record :func:`provenance`: the library version and the
+digests of every file the library is generated from (:func:`input_files`), so a test
+sees when they are stale.
 """
 
 from __future__ import annotations
@@ -25,8 +28,6 @@ from __future__ import annotations
 import hashlib
 import re
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -38,569 +39,35 @@ from .._resources import data_path
 from ..audit import ContactAudit
 from ..character import Character
 from ..errors import UnknownNameError
-from ..rotations import euler_quat
 from ..scenes import SCENES
+from .authoring import KeyAuthor, Variation
 from .keyframes import interpolate
 from .mirror import Mirror
-from .pose_ik import ARM, LEG, SPINE, Clearance, PoseIK, chain
-from .support import Gaps, Support
+from .primitives import basic_primitives, chair_primitives, ladder_primitives
+from .support import Support, supported
 
 #: bump when any primitive, variation or filter changes (recorded in the shipped databases)
 LIBRARY_VERSION = "1.1.0"
 #: minimum number of raw postures per kind (paper Table 1: 4539, 1034, 360)
 MIN_COUNTS = {"basic": 4000, "chair": 1000, "ladder": 360}
+#: penetration depth (m) the contact audit of every generated posture allows
 TOLERANCE = 0.01
-
-Spec = dict
-Primitive = tuple[str, list[Spec], list[int]]  # name, key specs, frames per segment
-
-
-# ---------------------------------------------------------------------------- authoring
-@dataclass
-class _Ctx:
-    """Authoring context of one kind: character, IK, scene clearance, reference poses."""
-
-    char: Character
-    scene: str
-    ik: PoseIK = field(init=False)
-    clear: Clearance = field(init=False)
-    stand: np.ndarray = field(init=False)
-    planted: dict = field(init=False)
-
-    def __post_init__(self) -> None:
-        c = self.char
-        self.ik = PoseIK(c)
-        self.clear = Clearance(self.scene, gap=0.004, floor=self.scene != "basic")
-        self.stand = c.standing_pose()
-        p = c.points(self.stand)
-        self.planted = {s: (p[c.point_index(f"{s}foot")], p[c.point_index(f"body:{s}foot")])
-                        for s in "lr"}
-        # heights (m) of the ball and ankle sites over the sole of a flat foot, so feet
-        # authored on the floor or a rung rest on it instead of hovering
-        low = c.lowest_point(self.stand)
-        self.foot_z = {s: (float(a[2] - low), float(b[2] - low)) for s, (a, b) in self.planted.items()}
-        self._bid = {n: c.model.body(n).id for n in ("thorax", "root", "head", "lhumerus",
-                                                      "rhumerus")}
-        self._qadr = {n: int(c.hinge_qpos[i]) for i, n in enumerate(c.joint_names)}
-
-    def frame(self, d, name: str, side: str) -> Callable[[np.ndarray], np.ndarray]:
-        """Map local coordinates of a target frame to world: ``thorax``/``root``/``head``
-        (body frames), ``shoulder`` (origin at the arm's shoulder, world axes), ``world``."""
-        if name == "world":
-            return lambda v: np.asarray(v, float)
-        if name == "shoulder":
-            o = d.xpos[self._bid[f"{side}humerus"]].copy()
-            return lambda v: o + np.asarray(v, float)
-        b = self._bid[name]
-        o, r = d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()
-        return lambda v: o + r @ np.asarray(v, float)
-
-    def author(self, spec: Spec) -> np.ndarray:
-        """One key pose (nq,) from a spec (see module docstring)."""
-        c = self.char
-        q = self.stand.copy()
-        q[0:3] = spec.get("root", self.stand[0:3])
-        q[3:7] = euler_quat(*spec.get("tilt", (0.0, 0.0, 0.0)))
-        pitch = spec.get("tilt", (0.0, 0.0, 0.0))[1]
-        for side in "lr":  # keep the thighs about vertical when the pelvis tilts
-            q[self._qadr[f"{side}femur_rx"]] -= np.deg2rad(pitch)
-        for name, deg in spec.get("angles", {}).items():
-            q[self._qadr[name]] = np.deg2rad(deg)
-        for joints, key, split in ((("lowerback", "upperback", "thorax"), "spine", (.4, .3, .3)),
-                                   (("lowerneck", "upperneck", "head"), "neck", (.3, .3, .4))):
-            if key in spec:
-                fwd, side, twist = spec[key]
-                for b, f in zip(joints, split, strict=True):
-                    q[self._qadr[f"{b}_rx"]] = np.deg2rad(fwd * f)
-                    q[self._qadr[f"{b}_rz"]] = np.deg2rad(side * f)
-                    q[self._qadr[f"{b}_ry"]] = np.deg2rad(twist * f)
-        q = c.clip_to_ranges(q)
-        d = c.kinematics(q)
-        targets, weights, joints = {}, {}, []
-        for side, tgt in spec.get("hands", {}).items():
-            frame, wrist, elbow, hand = (tuple(tgt) + (None, None))[:4]
-            to_world = self.frame(d, frame, side)
-            wrist = np.asarray(wrist, float)
-            targets[f"body:{side}hand"] = to_world(wrist)
-            if elbow is not None:
-                elbow = np.asarray(elbow, float)
-                targets[f"{side}radius"] = to_world(elbow)
-                weights[f"{side}radius"] = 0.4
-                if hand is None:
-                    u = wrist - elbow
-                    hand = wrist + 0.09 * u / max(np.linalg.norm(u), 1e-9)
-            if hand is not None:
-                targets[f"{side}hand"] = to_world(hand)
-                weights[f"{side}hand"] = 0.5
-        feet = spec.get("feet", "planted" if self.scene == "basic" else {})
-        if feet == "planted":
-            feet = {s: (self.planted[s][0] + [q[0], q[1], 0], self.planted[s][1] + [q[0], q[1], 0])
-                    for s in "lr" if s not in spec.get("free_legs", ())}
-        for side, (ball, ankle) in feet.items():
-            targets[f"{side}foot"] = np.asarray(ball, float)
-            targets[f"body:{side}foot"] = np.asarray(ankle, float)
-            weights[f"{side}foot"] = 1.0
-        if "pelvis" in spec:
-            targets["body:root"] = np.asarray(spec["pelvis"], float)
-            weights["body:root"] = 0.3
-        for s in "lr":
-            joints += chain(s, ARM)
-            joints += chain(s, LEG)
-        if spec.get("spine_ik"):
-            joints += list(SPINE)
-        root = spec.get("ik_root", "translate" if "pelvis" in spec else "fixed")
-        if targets:
-            q, _ = self.ik.solve(q, targets, joints, root=root, weights=weights,
-                                 iterations=25, damping=0.05, stiffness=0.002)
-        q, _ = self.ik.solve(q, targets, joints, root=root, weights=weights, iterations=20,
-                             damping=0.05, stiffness=0.002, clearance=self.clear,
-                             clearance_weight=12.0)
-        return q
-
-    def repair(self, poses: np.ndarray, depth: float = 0.004) -> np.ndarray:
-        """Push apart limbs of interpolated poses (B, nq) that come closer than ``-depth``
-        (m): a few clearance-only IK steps on the limbs and spine, root fixed."""
-        joints = [j for s in "lr" for j in chain(s, ARM) + chain(s, LEG)] + list(SPINE)
-        # the root stays fixed in every scene: a repair that may translate it slides the
-        # pelvis off the seat or the hands off the rungs
-        dofs = self.ik.dofs(joints, "fixed")
-        out = np.array(poses, float)
-        for i, q in enumerate(out):
-            _, _, deepest = self.clear.rows(q, dofs)
-            if deepest > depth:
-                out[i], _ = self.ik.solve(q, {}, joints, iterations=20, damping=0.05,
-                                          stiffness=0.01, clearance=self.clear,
-                                          clearance_weight=5.0)
-        return out
+#: the modules (below ``motions/``) whose code runs when the library is generated; their
+#: digests are in the shipped databases' provenance
+_GENERATOR_MODULES = ("library.py", "authoring.py", "keyframes.py", "mirror.py", "pose_ik.py",
+                      "support.py", "primitives/__init__.py", "primitives/basic.py",
+                      "primitives/chair.py", "primitives/ladder.py")
 
 
-class _Var:
-    """Seeded variation of a primitive: amplitude factor, target jitter, timing factor."""
-
-    def __init__(self, rng: np.random.Generator, index: int) -> None:
-        self.rng = rng
-        self.amp = 1.0 if index == 0 else float(rng.uniform(0.8, 1.15))
-        self.speed = 1.0 if index == 0 else float(rng.uniform(0.75, 1.3))
-        self.noise = 0.0 if index == 0 else 1.0
-
-    def a(self, deg: float, jitter: float = 3.0) -> float:
-        """An angle (deg) scaled by the amplitude, plus jitter."""
-        return deg * self.amp + self.noise * float(self.rng.normal(0.0, jitter))
-
-    def p(self, xyz, sigma: float = 0.02) -> np.ndarray:
-        """A position (m) with jitter."""
-        return np.asarray(xyz, float) + self.noise * self.rng.normal(0.0, sigma, 3)
-
-    def frames(self, base: list[int]) -> list[int]:
-        return [max(2, int(round(n / self.speed))) for n in base]
-
-
-# ---------------------------------------------------------------------------- basic
-_HANG = ("shoulder", (0.04, -0.03, -0.56), (0.0, -0.02, -0.30))  # right arm hanging
-
-
-def _mirror_t(t: tuple) -> tuple:
-    """Right-arm target tuple -> left (flip y)."""
-    out = [t[0]]
-    for v in t[1:]:
-        out.append(None if v is None else (v[0], -v[1], v[2]))
-    return tuple(out)
-
-
-def _h(v: _Var, t: tuple, sigma: float = 0.02) -> tuple:
-    """Jittered target tuple."""
-    return (t[0],) + tuple(None if x is None else v.p(x, sigma) for x in t[1:])
-
-
-def _basic_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
-    a, p = v.a, v.p
-    H = lambda t, s=0.02: _h(v, t, s)  # noqa: E731
-    hang_r, hang_l = _HANG, _mirror_t(_HANG)
-    neutral = {"hands": {"r": H(hang_r, 0.01), "l": H(hang_l, 0.01)}, "spine": (a(2), a(0), a(0))}
-    prims: list[Primitive] = []
-
-    # standing, swaying
-    prims.append(("stand_sway", [
-        neutral,
-        {"spine": (a(5), a(4), a(8)), "neck": (a(8), a(-5), a(15)),
-         "hands": {"r": H(hang_r), "l": H(hang_l)}},
-        {"spine": (a(-4), a(-5), a(-10)), "neck": (a(-5), a(5), a(-20)),
-         "hands": {"r": H(("shoulder", (0.12, -0.06, -0.54))), "l": H(hang_l)}},
-        neutral], v.frames([10, 10, 10])))
-
-    # arms crossed, right forearm over (in front of) the left
-    ready = {"r": H(("thorax", (0.34, -0.06, -0.14), (0.12, -0.25, -0.2))),
-             "l": H(("thorax", (0.26, 0.02, -0.17), (0.08, 0.25, -0.2)))}
-    crossed = {"r": H(("thorax", (0.235, 0.08, -0.05), (0.16, -0.21, -0.10)), 0.012),
-               "l": H(("thorax", (0.165, -0.07, -0.04), (0.10, 0.21, -0.10)), 0.012)}
-    tight = {"r": H(("thorax", (0.22, 0.13, 0.0), (0.17, -0.19, -0.08),
-                     (0.19, 0.21, 0.03)), 0.01),
-             "l": H(("thorax", (0.155, -0.12, 0.0), (0.11, 0.21, -0.09),
-                     (0.13, -0.2, 0.02)), 0.01)}
-    prims.append(("arms_cross_r_over_l", [
-        neutral, {"hands": ready}, {"hands": crossed, "neck": (a(5), 0, a(10))},
-        {"hands": tight, "spine": (a(4), a(3), a(-8))}, {"hands": crossed}, {"hands": ready},
-        neutral], v.frames([8, 7, 8, 8, 7, 8])))
-
-    # hands on hips
-    hip_r = ("thorax", (0.0, -0.21, -0.21), (-0.1, -0.38, -0.06), (0.07, -0.17, -0.27))
-    prims.append(("hands_on_hips", [
-        neutral,
-        {"hands": {"r": H(hip_r, 0.012), "l": H(_mirror_t(hip_r), 0.012)}},
-        {"hands": {"r": H(hip_r, 0.012), "l": H(_mirror_t(hip_r), 0.012)},
-         "spine": (a(-5), a(8), a(20)), "neck": (0, 0, a(-20))},
-        {"hands": {"r": H(hip_r, 0.012), "l": H(hang_l)}, "spine": (a(10), a(-6), a(-10))},
-        neutral], v.frames([9, 9, 9, 9])))
-
-    # hands on (and behind) the head
-    out_r = ("thorax", (0.1, -0.5, 0.25), (0.0, -0.4, 0.05))
-    top_r = ("thorax", (0.0, -0.12, 0.49), (0.0, -0.37, 0.34), (0.03, -0.04, 0.52))
-    back_r = ("thorax", (-0.13, -0.09, 0.38), (0.06, -0.33, 0.36), (-0.14, 0.0, 0.4))
-    prims.append(("hands_on_head", [
-        neutral, {"hands": {"r": H(out_r), "l": H(_mirror_t(out_r))}},
-        {"hands": {"r": H(top_r, 0.01), "l": H(_mirror_t(top_r), 0.01)}},
-        {"hands": {"r": H(back_r, 0.01), "l": H(_mirror_t(back_r), 0.01)},
-         "spine": (a(-8), a(0), a(15))},
-        {"hands": {"r": H(top_r, 0.01), "l": H(hang_l)}, "spine": (a(3), a(8), 0)},
-        {"hands": {"r": H(out_r), "l": H(hang_l)}}, neutral], v.frames([8, 8, 9, 9, 8, 8])))
-
-    # hands behind the back; one behind, one in front
-    bb_r = ("thorax", (-0.2, -0.03, -0.24), (-0.15, -0.3, -0.08), (-0.2, 0.05, -0.28))
-    via_r = ("thorax", (-0.15, -0.32, -0.38), (-0.08, -0.25, -0.1))
-    prims.append(("hands_behind_back", [
-        neutral, {"hands": {"r": H(via_r), "l": H(_mirror_t(via_r))}},
-        {"hands": {"r": H(bb_r, 0.01), "l": H(_mirror_t(bb_r), 0.01)}},
-        {"hands": {"r": H(bb_r, 0.01), "l": H(_mirror_t(bb_r), 0.01)},
-         "spine": (a(15), 0, a(-15)), "neck": (a(20), 0, 0)},
-        {"hands": {"r": H(via_r), "l": H(_mirror_t(via_r))}}, neutral],
-        v.frames([8, 8, 9, 9, 8])))
-    front_l = ("thorax", (0.2, 0.05, -0.22), (0.02, 0.24, -0.2), (0.21, -0.04, -0.25))
-    back_to_l = ("thorax", (-0.2, 0.08, -0.2), (-0.16, -0.28, -0.08), (-0.19, 0.16, -0.22))
-    prims.append(("right_behind_left_front", [
-        neutral, {"hands": {"r": H(via_r), "l": H(hang_l)}},
-        {"hands": {"r": H(back_to_l, 0.01), "l": H(front_l)}},
-        {"hands": {"r": H(back_to_l, 0.01), "l": H(front_l)}, "spine": (a(8), a(5), a(12))},
-        {"hands": {"r": H(via_r), "l": H(hang_l)}}, neutral], v.frames([8, 8, 9, 9, 8])))
-
-    # right hand to the left hip: in front of vs behind the torso
-    fr_hip = ("thorax", (0.16, 0.1, -0.24), (0.12, -0.22, -0.15), (0.13, 0.19, -0.27))
-    bk_hip = ("thorax", (-0.17, 0.12, -0.22), (-0.15, -0.27, -0.1), (-0.15, 0.21, -0.25))
-    prims.append(("right_hand_left_hip_front", [
-        neutral, {"hands": {"r": H(fr_hip, 0.01), "l": H(hang_l)}, "spine": (a(5), 0, a(15))},
-        {"hands": {"r": H(fr_hip, 0.01), "l": H(("shoulder", (0.0, 0.25, -0.5)))},
-         "spine": (a(5), a(-5), a(25))}, neutral], v.frames([10, 9, 10])))
-    prims.append(("right_hand_left_hip_back", [
-        neutral, {"hands": {"r": H(via_r), "l": H(hang_l)}},
-        {"hands": {"r": H(bk_hip, 0.01), "l": H(hang_l)}, "spine": (0, 0, a(-15))},
-        {"hands": {"r": H(bk_hip, 0.01), "l": H(("shoulder", (0.15, 0.1, -0.5)))},
-         "spine": (a(10), 0, a(-25))}, {"hands": {"r": H(via_r), "l": H(hang_l)}},
-        neutral], v.frames([8, 8, 9, 8, 8])))
-
-    # hugging self: hands to the opposite shoulders, right arm over the left
-    hug_r = ("thorax", (0.19, 0.12, 0.1), (0.22, -0.17, -0.04), (0.12, 0.19, 0.17))
-    hug_l = ("thorax", (0.12, -0.12, 0.06), (0.12, 0.2, -0.1), (0.06, -0.19, 0.12))
-    prims.append(("hug_self_r_over_l", [
-        neutral, {"hands": ready}, {"hands": {"r": H(hug_r, 0.01), "l": H(hug_l, 0.01)}},
-        {"hands": {"r": H(hug_r, 0.01), "l": H(hug_l, 0.01)}, "spine": (a(15), 0, a(10))},
-        {"hands": ready}, neutral], v.frames([8, 8, 9, 8, 8])))
-
-    # scratching the back: over the shoulder, and up from below
-    over = ("thorax", (-0.16, -0.02, 0.2), (0.02, -0.16, 0.47), (-0.17, 0.01, 0.11))
-    under = ("thorax", (-0.17, 0.03, -0.06), (-0.13, -0.27, -0.18), (-0.16, 0.05, 0.03))
-    prims.append(("scratch_back", [
-        neutral, {"hands": {"r": H(out_r), "l": H(_mirror_t(via_r))}},
-        {"hands": {"r": H(over, 0.01), "l": H(_mirror_t(under), 0.01)}},
-        {"hands": {"r": H(over, 0.01), "l": H(_mirror_t(under), 0.01)}, "spine": (a(10), a(5), 0)},
-        {"hands": {"r": H(out_r), "l": H(_mirror_t(via_r))}}, neutral],
-        v.frames([8, 9, 9, 9, 8])))
-
-    # reaching in every direction (right hand; mirrored for the left)
-    dirs = {"front": (1, -0.15, 0.05), "front_up": (0.7, -0.1, 0.7), "up": (0.1, -0.15, 1),
-            "side": (0.05, -1, 0.05), "side_up": (0.05, -0.7, 0.7), "back": (-0.6, -0.8, 0.05),
-            "front_down": (0.6, -0.2, -0.8), "across": (0.6, 0.8, 0.1),
-            "across_down": (0.55, 0.55, -0.6), "across_up": (0.6, 0.5, 0.6)}
-    for dname, dvec in dirs.items():
-        u = np.array(dvec, float)
-        u /= np.linalg.norm(u)
-        reach = ("shoulder", p(0.5 * u + [0.04, 0, 0], 0.03), None, p(0.6 * u + [0.04, 0, 0], 0.03))
-        half = ("shoulder", 0.3 * u + [0.12, -0.04, -0.25], None)
-        lean = (a(20 * max(u[0], 0) - 10 * max(-u[0], 0) + 25 * max(-u[2], 0)), a(-12 * u[1]),
-                a(-15 * u[1] if u[0] > 0 else 20 * u[1]))
-        prims.append((f"reach_{dname}", [
-            neutral, {"hands": {"r": H(half), "l": H(hang_l)}},
-            {"hands": {"r": reach, "l": H(("shoulder", (0.05, 0.1, -0.55)))}, "spine": lean,
-             "spine_ik": True, "neck": (a(-10 * u[2]), 0, a(20 * u[1]))},
-            {"hands": {"r": H(half), "l": H(hang_l)}}, neutral], v.frames([8, 9, 9, 8])))
-
-    # bending forward, touching the shins and the floor
-    bend1 = {"tilt": (0, a(30), 0), "spine": (a(25), 0, 0), "root": (p((-0.05, 0, 0), 0.01)
-             + [0, 0, 0.99]), "hands": {"r": H(("shoulder", (0.12, 0.0, -0.55))),
-                                        "l": H(("shoulder", (0.12, 0.0, -0.55)))}}
-    # the legs start the IK near their answer (hips flexed with the pelvis, knees nearly
-    # straight); from the tilt-compensated start one leg flipped to its joint limits
-    bend2 = {"tilt": (0, a(55), 0), "spine": (a(40), 0, 0),
-             "angles": {"rfemur_rx": -52, "lfemur_rx": -52, "rtibia_rx": 8, "ltibia_rx": 8},
-             "root": (p((-0.12, 0, 0), 0.01)
-             + [0, 0, 0.93]), "hands": {"r": ("world", p((0.32, -0.2, 0.22), 0.03), None),
-                                        "l": ("world", p((0.32, 0.2, 0.22), 0.03), None)}}
-    bend3 = dict(bend2, spine=(a(40), a(8), a(-25)),
-                 hands={"r": ("world", p((0.35, 0.12, 0.2), 0.03), None),
-                        "l": H(("shoulder", (-0.1, 0.2, -0.45)))})
-    prims.append(("bend_forward", [neutral, bend1, bend2, bend3, bend2, bend1, neutral],
-                  v.frames([8, 8, 8, 8, 8, 8])))
-
-    # twisting with swinging arms
-    tw = {"spine": (a(5), 0, a(40)), "neck": (0, 0, a(30)),
-          "hands": {"r": H(("thorax", (0.3, 0.18, -0.2), (0.12, -0.12, -0.22))),
-                    "l": H(("thorax", (-0.25, 0.3, -0.25), (-0.1, 0.3, -0.1)))}}
-    tw2 = {"spine": (a(0), a(-5), a(-35)), "neck": (0, 0, a(-30)),
-           "hands": {"r": H(("thorax", (-0.25, -0.32, -0.25), (-0.1, -0.3, -0.1))),
-                     "l": H(("thorax", (0.3, -0.18, -0.2), (0.12, 0.12, -0.22)))}}
-    prims.append(("twist", [neutral, tw, neutral, tw2, neutral], v.frames([10, 10, 10, 10])))
-
-    # squatting, hands between vs outside the knees
-    sq_ang = {"rfemur_rx": -95, "lfemur_rx": -95, "rtibia_rx": 120, "ltibia_rx": 120}
-    half_ang = {"rfemur_rx": -50, "lfemur_rx": -50, "rtibia_rx": 70, "ltibia_rx": 70}
-    arms_fwd = {"r": H(("shoulder", (0.52, 0.05, -0.1))), "l": H(("shoulder", (0.52, -0.05, -0.1)))}
-    squat_half = {"root": p((-0.08, 0, 0.85), 0.01), "tilt": (0, a(25), 0), "angles": half_ang,
-                  "spine": (a(10), 0, 0), "hands": arms_fwd}
-    squat = {"root": p((-0.14, 0, 0.58), 0.01), "tilt": (0, a(35), 0), "angles": sq_ang,
-             "spine": (a(15), 0, 0), "hands": arms_fwd}
-    between = dict(squat, hands={"r": ("world", p((0.3, 0.0, 0.12), 0.02), None),
-                                 "l": H(("shoulder", (0.3, 0.1, -0.35)))})
-    outside = dict(squat, hands={"r": ("world", p((0.25, -0.33, 0.12), 0.02), None),
-                                 "l": H(("shoulder", (0.3, 0.1, -0.35)))})
-    prims.append(("squat", [neutral, squat_half, squat, between, squat, outside, squat_half,
-                            neutral], v.frames([9, 9, 8, 8, 8, 9, 9])))
-
-    # legs crossing: right foot in front of / behind the left
-    pr, pl = ctx.planted["r"], ctx.planted["l"]
-    cross_f = {"root": p((0.0, 0.03, 1.02), 0.005), "spine": (a(3), a(-3), 0),
-               "feet": {"l": pl, "r": (pr[0] + [0.1, 0.26, 0], pr[1] + [0.08, 0.26, 0])}}
-    cross_b = {"root": p((0.0, 0.03, 1.02), 0.005), "spine": (a(-2), a(-3), 0),
-               "feet": {"l": pl, "r": (pr[0] + [-0.2, 0.3, 0], pr[1] + [-0.2, 0.28, 0])}}
-    lift = {"root": (0.0, 0.04, 1.04), "feet": {"l": pl}, "free_legs": ("r",),
-            "angles": {"rfemur_rx": a(-45), "rtibia_rx": a(60)},
-            "hands": {"r": H(("shoulder", (0.1, -0.25, -0.45))), "l": H(hang_l)}}
-    prims.append(("legs_cross_front", [
-        neutral, lift, dict(cross_f, hands={"r": H(hang_r), "l": H(hang_l)}),
-        dict(cross_f, hands=crossed),
-        dict(cross_f, hands={"r": H(hip_r), "l": H(_mirror_t(hip_r))}),
-        lift, neutral], v.frames([9, 9, 8, 8, 9, 9])))
-    prims.append(("legs_cross_behind", [
-        neutral, dict(lift, angles={"rfemur_rx": a(-10), "rtibia_rx": a(70)}),
-        dict(cross_b, hands={"r": H(hang_r), "l": H(hang_l)}),
-        dict(cross_b, hands={"r": H(bb_r), "l": H(_mirror_t(bb_r))}),
-        neutral], v.frames([9, 9, 9, 10])))
-    # knee lift and balance
-    knee = {"root": (0.0, 0.04, 1.04), "feet": {"l": pl}, "free_legs": ("r",),
-            "angles": {"rfemur_rx": a(-90), "rtibia_rx": a(95)},
-            "hands": {"r": H(("shoulder", (0.0, -0.5, -0.15))),
-                      "l": H(("shoulder", (0.0, 0.5, -0.15)))}}
-    knee_hug = dict(knee, hands={"r": ("world", p((0.35, -0.1, 0.72), 0.02), None),
-                                 "l": ("world", p((0.35, 0.06, 0.7), 0.02), None)})
-    prims.append(("knee_lift", [neutral, knee, knee_hug, knee, neutral], v.frames([10, 9, 9, 10])))
-    return prims
-
-
-# ---------------------------------------------------------------------------- chair
-_CHAIR_FEET = {s: (np.array([0.50, sy * 0.14]), np.array([0.38, sy * 0.135]))
-               for s, sy in (("l", 1), ("r", -1))}
-#: authored soles rest this far (m) over their support: inside the 2 cm rest gap, outside
-#: the contact audit's reach
-_SOLE_GAP = 0.003
-
-
-def _chair_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
-    a, p = v.a, v.p
-    H = lambda t, s=0.02: _h(v, t, s)  # noqa: E731
-    feet = {s: tuple(np.append(p(np.append(xy, 0.0), 0.015)[:2], z + _SOLE_GAP)
-                     for xy, z in zip(_CHAIR_FEET[s], ctx.foot_z[s], strict=True)) for s in "lr"}
-    seat_ang = {"rfemur_rx": -90, "lfemur_rx": -90, "rtibia_rx": 85, "ltibia_rx": 85}
-    thigh_r = ("world", p((0.14, -0.15, 0.64), 0.015), p((0.0, -0.24, 0.75), 0.02),
-               p((0.23, -0.14, 0.63), 0.015))
-    thigh_l = _mirror_t(thigh_r)
-    # the root stays where it is authored: an IK that may move the pelvis slides it off the
-    # seat to reach (lean_back and hand_on_backrest ended on the floor)
-    seated = {"root": (-0.06, 0.0, 0.62), "pelvis": p((-0.06, 0.0, 0.615), 0.005), "ik_root": "fixed",
-              "tilt": (0, a(-4), 0), "angles": seat_ang, "spine": (a(4), 0, 0), "feet": feet,
-              "hands": {"r": thigh_r, "l": thigh_l}}
-    prims: list[Primitive] = []
-
-    stand = {"root": (0.25, 0.0, 1.0), "pelvis": p((0.26, 0.0, 1.0), 0.01), "feet": feet,
-             "angles": {"rfemur_rx": -8, "lfemur_rx": -8, "rtibia_rx": 12, "ltibia_rx": 12},
-             "hands": {"r": H(_HANG), "l": H(_mirror_t(_HANG))}}
-    crouch = {"root": (0.12, 0.0, 0.8), "pelvis": p((0.12, 0.0, 0.79), 0.01),
-              "tilt": (0, a(35), 0), "spine": (a(20), 0, 0), "feet": feet,
-              "angles": {"rfemur_rx": -60, "lfemur_rx": -60, "rtibia_rx": 70, "ltibia_rx": 70},
-              "hands": {"r": H(("shoulder", (0.45, 0.0, -0.25))),
-                        "l": H(("shoulder", (0.45, 0.0, -0.25)))}}
-    touch = dict(seated, root=(-0.02, 0, 0.64), pelvis=p((-0.02, 0, 0.63), 0.01),
-                 tilt=(0, a(20), 0), spine=(a(15), 0, 0),
-                 hands={"r": H(("shoulder", (0.4, 0.0, -0.3))),
-                        "l": H(("shoulder", (0.4, 0.0, -0.3)))})
-    prims.append(("sit_down_stand_up", [stand, crouch, touch, seated, touch, crouch, stand],
-                  v.frames([9, 9, 8, 8, 9, 9])))
-
-    prims.append(("seated_idle", [
-        seated, dict(seated, spine=(a(8), a(4), a(12)), neck=(a(10), 0, a(30))),
-        dict(seated, spine=(a(-3), a(-4), a(-10)), neck=(a(-10), a(5), a(-30))), seated],
-        v.frames([10, 10, 10])))
-
-    behind_head = {"r": ("thorax", p((-0.12, -0.09, 0.38), 0.01), (0.06, -0.33, 0.36),
-                         (-0.14, 0.0, 0.4)),
-                   "l": ("thorax", p((-0.12, 0.09, 0.38), 0.01), (0.06, 0.33, 0.36),
-                         (-0.14, 0.0, 0.4))}
-    # leaning back slides the pelvis forward on the seat, so the back meets the backrest
-    # instead of going through it; leaning a little to the right (the mirror: to the left)
-    back = dict(seated, root=(0.04, 0, 0.62), pelvis=p((0.04, 0, 0.62), 0.005),
-                tilt=(0, a(-10), 0), spine=(a(-8), a(6), a(10)))
-    prims.append(("lean_back", [seated, back, dict(back, hands=behind_head),
-                                dict(back, hands={"r": behind_head["r"], "l": thigh_l},
-                                     neck=(a(-10), 0, a(20))), back,
-                                seated], v.frames([9, 9, 9, 9, 9])))
-
-    # forearms rest on the thighs' upper side (elbow above the thigh, not in it)
-    knees = {"r": ("world", p((0.33, -0.13, 0.69), 0.015), p((0.27, -0.18, 0.69), 0.015),
-                   p((0.42, -0.08, 0.74), 0.015)),
-             "l": ("world", p((0.33, 0.13, 0.69), 0.015), p((0.27, 0.18, 0.69), 0.015),
-                   p((0.42, 0.08, 0.74), 0.015))}
-    fwd = dict(seated, tilt=(0, a(25), 0), spine=(a(25), 0, 0), neck=(a(-15), 0, 0))
-    chin = {"r": ("world", p((0.36, -0.05, 0.92), 0.015), (0.32, -0.15, 0.66), (0.4, -0.01, 0.99)),
-            "l": ("world", p((0.36, 0.05, 0.92), 0.015), (0.32, 0.15, 0.66), (0.4, 0.01, 0.99))}
-    prims.append(("lean_forward", [seated, dict(fwd, hands=knees), dict(fwd, hands=chin),
-                                   dict(fwd, hands=knees), seated], v.frames([9, 9, 9, 9])))
-
-    # legs crossed: right thigh over the left
-    crossed_feet = {"l": feet["l"]}
-    cross = dict(seated, feet=crossed_feet, free_legs=("r",),
-                 angles={"rfemur_rx": a(-112, 3), "rfemur_rz": a(24, 3), "rfemur_ry": a(10, 3),
-                         "rtibia_rx": a(92, 3), "lfemur_rx": -88, "ltibia_rx": 85})
-    mid = dict(seated, feet=crossed_feet, free_legs=("r",),
-               angles={"rfemur_rx": -125, "rfemur_rz": 2, "rtibia_rx": 100, "lfemur_rx": -88,
-                       "ltibia_rx": 85})
-    prims.append(("legs_crossed_r_over_l", [
-        seated, mid, cross, dict(cross, hands={"r": ("world", p((0.42, 0.0, 0.8), 0.015), None),
-                                               "l": ("world", p((0.38, 0.1, 0.72), 0.015), None)}),
-        dict(cross, spine=(a(-8), 0, a(15)), tilt=(0, a(-10), 0)), mid, seated],
-        v.frames([8, 8, 9, 9, 8, 8])))
-
-    post = ("world", p((-0.12, -0.26, 0.92), 0.015), None, (-0.2, -0.22, 0.935))
-    prims.append(("hand_on_backrest", [
-        seated, dict(seated, spine=(a(0), 0, a(-25)),
-                     hands={"r": ("shoulder", (-0.1, -0.3, -0.3), None), "l": thigh_l}),
-        dict(seated, spine=(a(-3), a(-5), a(-35)), neck=(0, 0, a(-35)), spine_ik=True,
-             hands={"r": post, "l": thigh_l}),
-        dict(seated, spine=(a(-5), a(-5), a(-20)), hands={"r": post, "l": thigh_l}),
-        seated], v.frames([9, 9, 9, 9])))
-
-    for dname, tgt in {"front": (0.62, -0.2, 1.05), "up": (0.1, -0.25, 1.75),
-                       "side": (0.0, -0.75, 0.95), "floor": (0.25, -0.42, 0.12),
-                       "across": (0.4, 0.5, 0.9)}.items():
-        reach = ("world", p(tgt, 0.03), None)
-        prims.append((f"seated_reach_{dname}", [
-            seated, dict(seated, hands={"r": reach, "l": thigh_l}, spine_ik=True,
-                         spine=(a(10), 0, 0)), seated], v.frames([11, 11])))
-
-    between = ("world", p((0.26, 0.0, 0.5), 0.015), None)
-    outside = ("world", p((0.02, -0.27, 0.5), 0.015), None)
-    prims.append(("seated_hand_between_vs_outside", [
-        seated,
-        dict(seated, hands={"r": between, "l": thigh_l}, spine_ik=True, spine=(a(20), 0, 0)),
-        seated,
-        dict(seated, hands={"r": outside, "l": thigh_l}, spine_ik=True, spine=(a(5), a(10), 0)),
-        seated], v.frames([10, 10, 10, 10])))
-
-    cross_arms = {"r": ("thorax", p((0.235, 0.08, -0.05), 0.01), (0.16, -0.21, -0.10)),
-                  "l": ("thorax", p((0.165, -0.07, -0.04), 0.01), (0.10, 0.21, -0.10))}
-    prims.append(("seated_arms_crossed", [seated, dict(seated, hands=cross_arms),
-                                          dict(seated, hands=cross_arms, tilt=(0, a(-10), 0),
-                                               spine=(a(-5), 0, a(10))), seated],
-                  v.frames([10, 10, 10])))
-    return prims
-
-
-# ---------------------------------------------------------------------------- ladder
-_RUNG_X, _RUNG_DZ, _RUNG_R = 0.40, 0.30, 0.016
-
-
-def _ladder_primitives(v: _Var, ctx: _Ctx) -> list[Primitive]:
-    """A climb from the floor to feet on rung 4 (one primitive) and back down (another),
-    limbs moved one at a time: right hand, right foot, left hand, left foot."""
-    p = v.p
-
-    def hand(side: str, rung: int, lift: bool = False) -> tuple:
-        sy = -1 if side == "r" else 1
-        z = _RUNG_DZ * rung
-        if lift:
-            return ("world", p((0.2, sy * 0.2, z + 0.15), 0.02), None)
-        return ("world", p((_RUNG_X - 0.075, sy * 0.15, z - 0.06), 0.005), None,
-                p((_RUNG_X - 0.052, sy * 0.15, z + 0.025), 0.004))
-
-    def foot(side: str, rung: int, lift: bool = False) -> tuple:
-        sy = -1 if side == "r" else 1
-        z = _RUNG_DZ * rung
-        if rung == 0:
-            ball_z, ankle_z = (h + _SOLE_GAP for h in ctx.foot_z[side])
-            ball, ankle = np.array([0.27, sy * 0.12, ball_z]), np.array([0.15, sy * 0.12, ankle_z])
-        else:
-            top = z + _RUNG_R + _SOLE_GAP
-            ball = np.array([_RUNG_X + 0.02, sy * 0.12, top + ctx.foot_z[side][0]])
-            ankle = np.array([_RUNG_X + 0.02 - 0.121, sy * 0.12, top + ctx.foot_z[side][1]])
-        if lift:
-            ball, ankle = ball + [-0.14, 0, 0.22], ankle + [-0.16, 0, 0.24]
-        j = p((0, 0, 0), 0.006) * [1, 1, 0]
-        return (ball + j, ankle + j)
-
-    def key(st: dict, lifted: str | None = None, to: int = 0) -> Spec:
-        hands = {s: hand(s, st["h" + s]) for s in "lr"}
-        feet = {s: foot(s, st["f" + s]) for s in "lr"}
-        if lifted:
-            s, limb = lifted[1], lifted[0]
-            if limb == "h":
-                hands[s] = hand(s, (st["h" + s] + to) / 2, lift=True)
-            else:
-                feet[s] = foot(s, max(st["f" + s], to), lift=True)
-        fz = _RUNG_DZ * (st["fl"] + st["fr"]) / 2 + (0.08 if st["fl"] + st["fr"] else 0.0)
-        return {"root": (0.06, 0.0, fz + 1.0), "pelvis": p((0.07, 0.0, fz + 0.99), 0.01),
-                "tilt": (0, v.a(4), 0), "spine": (v.a(5), 0, 0), "neck": (v.a(-10), 0, 0),
-                "angles": {"rfemur_rx": -30, "lfemur_rx": -30, "rtibia_rx": 40, "ltibia_rx": 40},
-                "hands": hands, "feet": feet}
-
-    st = {"hl": 4, "hr": 4, "fl": 0, "fr": 0}
-    up = [key(st)]
-    order = ("hr", "fr", "hl", "fl")
-    while st["fl"] < 4:
-        for limb in order:
-            to = st[limb] + 1
-            up.append(key(st, limb, to))
-            st[limb] = to
-            up.append(key(st))
-    down = [key(st)]
-    for _ in range(4):
-        for limb in reversed(order):
-            to = st[limb] - 1
-            down.append(key(st, limb, to))
-            st[limb] = to
-            down.append(key(st))
-    return [("climb_up", up, v.frames([5] * (len(up) - 1))),
-            ("climb_down", down, v.frames([5] * (len(down) - 1)))]
-
-
-# ---------------------------------------------------------------------------- driver
-_BUILDERS = {"basic": (_basic_primitives, 3), "chair": (_chair_primitives, 3),
-             "ladder": (_ladder_primitives, 3)}
+#: builder and number of seeded variations per kind
+_BUILDERS = {"basic": (basic_primitives, 3), "chair": (chair_primitives, 3),
+             "ladder": (ladder_primitives, 3)}
 _SEEDS = {"basic": 1301, "chair": 1302, "ladder": 1303}
 
 
 #: What carries the body in each primitive; every generated posture must meet its rule
-#: (:func:`supported`), else it is dropped and counted (``dropped_support``). Primitives not
-#: listed use their kind's ``"*"`` rule. Rules:
-#: ``feet``: both feet rest on the floor (gap <= 2 cm, :mod:`.support`);
-#: ``one_foot``: at least one foot rests on the floor (a leg is lifted or crossing);
-#: ``seated``: the pelvis rests on the chair seat (gap <= 2 cm) and is over it;
-#: ``climbing``: at least three of the four limbs rest on the ladder (hands on rungs, feet
-#: on rungs or the floor): one limb at a time moves to the next rung.
+#: (:func:`.support.supported`, which says what each rule means), else it is dropped and
+#: counted (``dropped_support``). Primitives not listed use their kind's ``"*"`` rule.
 SUPPORT_RULES = {
     "basic": {"*": "feet", "legs_cross_front": "one_foot", "legs_cross_behind": "one_foot",
               "knee_lift": "one_foot"},
@@ -610,41 +77,26 @@ SUPPORT_RULES = {
 
 
 def support_rule(kind: str, source: str) -> str:
-    """The rule (a key of :func:`supported`) of a library source (``~mirror`` included)."""
+    """The support rule (:func:`.support.supported`) of a library source (``~mirror``
+    included)."""
     rules = SUPPORT_RULES[kind]
     return rules.get(source.removesuffix("~mirror"), rules["*"])
-
-
-def supported(rule: str, gaps: Gaps) -> bool:
-    """Whether a posture's :class:`~.support.Gaps` meet ``rule`` (see :data:`SUPPORT_RULES`)."""
-    floor = [gaps.rests(f"{s}foot_floor") for s in "lr"]
-    if rule == "feet":
-        return all(floor)
-    if rule == "one_foot":
-        return any(floor)
-    if rule == "seated":
-        return gaps.seated
-    if rule == "climbing":
-        limbs = [gaps.rests("lhand_rung"), gaps.rests("rhand_rung"),
-                 gaps.foot_supported("l"), gaps.foot_supported("r")]
-        return sum(limbs) >= 3
-    raise UnknownNameError(f"unknown support rule {rule!r}")
 
 
 def _raw(kind: str, char: Character, progress: bool = False
          ) -> tuple[np.ndarray, list[str], np.ndarray, np.ndarray]:
     """Every generated pose of a kind before the audit/range/support filter."""
-    ctx = _Ctx(char, kind)
+    ctx = KeyAuthor(char, kind)
     mirror = Mirror(char)
     builder, n_var = _BUILDERS[kind]
     rng = np.random.default_rng(_SEEDS[kind])
     # the specs of every variation first (they draw from rng in order), then the authoring
-    specs = [prim for vi in range(n_var) for prim in builder(_Var(rng, vi), ctx)]
+    specs = [prim for vi in range(n_var) for prim in builder(Variation(rng, vi), ctx)]
     clips: dict[str, list[np.ndarray]] = {}
     for name, keys, frames in progress_bar(specs, f"library {kind}: authoring", progress,
                                            unit="primitive"):
-        keys = np.array([ctx.author(k) for k in keys])
-        clips.setdefault(name, []).append(interpolate(keys, frames))
+        key_poses = np.array([ctx.author(k) for k in keys])
+        clips.setdefault(name, []).append(interpolate(key_poses, frames))
     sources: list[str] = []
     poses, rec_src, rec_frm = [], [], []
     for name in progress_bar(list(clips), f"library {kind}: mirroring, repairing", progress,
@@ -663,7 +115,7 @@ def _raw(kind: str, char: Character, progress: bool = False
 
 
 def generate(
-    kind: str, character: Character | None = None, *, stats: dict | None = None,
+    kind: str, character: Character | None = None, *, stats: dict[str, float] | None = None,
     progress: bool = False,
 ) -> tuple[np.ndarray, list[str], np.ndarray, np.ndarray]:
     """The library of one kind: ``(poses (N, nq), sources, record_source (N,),
@@ -699,11 +151,10 @@ def generate(
 
 def input_files(kind: str) -> dict[str, Path]:
     """The files a default library of ``kind`` is generated from, by a stable name
-    (``motions/<module>.py``, ``models/<file>.xml``): the generator's modules, the
-    humanoid and the scene with the files it includes."""
+    (``motions/<module>.py``, ``models/<file>.xml``): the generator's modules
+    (:data:`_GENERATOR_MODULES`), the humanoid and the scene with the files it includes."""
     here = Path(__file__).parent
-    out = {f"motions/{n}": here / n for n in ("library.py", "keyframes.py", "mirror.py",
-                                               "pose_ik.py", "support.py")}
+    out = {f"motions/{n}": here / n for n in _GENERATOR_MODULES}
     todo = [f"scene_{kind}.xml"]
     while todo:
         name = todo.pop()

@@ -173,16 +173,18 @@ class PoseIK:
             pts = np.concatenate([d.xpos[1:], d.site_xpos])[idx]
             e = (tgt - pts).reshape(-1)
             err = float(np.max(np.linalg.norm((tgt - pts), axis=1), initial=0.0))
-            crow, cdef, deep = (clearance.rows(q, dofs) if clearance is not None
-                                else (None, None, 0.0))
-            if err < tol and (crow is None or crow.shape[0] == 0):
+            if clearance is not None:
+                crow, cdef, _ = clearance.rows(q, dofs)
+            else:
+                crow, cdef = np.zeros((0, dofs.size)), np.zeros(0)
+            if err < tol and crow.shape[0] == 0:
                 break
             mujoco.mj_comPos(c.model, d)  # mj_jac* need cdof / subtree_com, not only xpos
             jac = c.point_jacobian_idx(q, idx, fk_done=True).reshape(-1, c.nv)[:, dofs]
             jw = jac * w[:, None]
             a = jw.T @ jw + (damping ** 2 + stiffness) * np.eye(dofs.size)
             b = jw.T @ (e * w)
-            if crow is not None and crow.shape[0]:
+            if crow.shape[0]:
                 a += clearance_weight ** 2 * crow.T @ crow
                 b += clearance_weight ** 2 * crow.T @ cdef
             if stiffness > 0:

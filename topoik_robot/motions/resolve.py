@@ -17,9 +17,8 @@ contacts and the floor (a retargeted foot that went 5 cm into the floor is lifte
 it), in ``chair``/``ladder`` also the object. Of the points a resolution keeps close
 (:data:`topoik_robot.contacts.KEEP_DEFAULT`: root, hands, feet) only the root keeps its
 extra weight here: a foot in the floor or a hand in a thigh has to move, and weighting it
-pushes the correction into the knees, hips and arms (measured on all of CMU ``asfamc``,
-every 4th frame: median displacement 1.50 cm with the hands weighted, 1.46 cm without,
-and 57 against 39 frames dropped; 1.66 cm with the feet weighted too).
+pushes the correction into the knees, hips and arms (larger displacements and more frames
+dropped: the README's import measurements; ``benchmarks/bench_database.py`` measures them).
 """
 
 from __future__ import annotations

@@ -144,9 +144,9 @@ def retarget_amc(
     # root
     root = motion.values["root"][idx]
     tpos = np.zeros((t, 3))
-    for c, name in enumerate(skeleton.root_order):
+    for col, name in enumerate(skeleton.root_order):
         if name.startswith("T"):
-            tpos[:, "XYZ".index(name[1])] = root[:, c]
+            tpos[:, "XYZ".index(name[1])] = root[:, col]
     ratio = lay.leg / asf_leg(skeleton)
     q[:, 0:3] = (tpos * skeleton.length_unit * ratio) @ U.T
     root_rot = U @ rot["root"] @ U.T

@@ -15,17 +15,21 @@ surfaces that can carry them:
   nearest ladder rung.
 
 A part *rests on* a surface when its gap is at most :data:`REST_GAP` (2 cm; a gap below 0
-is a penetration, which the audit judges separately).
+is a penetration, which the audit judges separately). :func:`supported` says whether the
+gaps meet a support rule: what carries the body in a motion (both feet, one foot, the
+seat, the ladder).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from .._resources import data_path
+from ..errors import UnknownNameError
 
 #: A part rests on a surface when the gap is at most this (m).
 REST_GAP = 0.02
@@ -77,7 +81,7 @@ class Support:
         self._root = m.body("root").id
         self._fromto = np.zeros(6)
 
-    def _gap(self, parts: list[int], surfaces: list[int | None]) -> float:
+    def _gap(self, parts: Sequence[int], surfaces: Sequence[int | None]) -> float:
         out = np.inf
         for s in surfaces:
             if s is None:
@@ -106,3 +110,30 @@ class Support:
             rfoot_rung=self._gap(self._feet["r"], self._rungs),
             lhand_rung=self._gap(self._hands["l"], self._rungs),
             rhand_rung=self._gap(self._hands["r"], self._rungs))
+
+
+#: The support rules :func:`supported` knows.
+RULES = ("feet", "one_foot", "seated", "climbing")
+
+
+def supported(rule: str, gaps: Gaps) -> bool:
+    """Whether a posture's :class:`Gaps` meet a support rule:
+
+    - ``feet``: both feet rest on the floor;
+    - ``one_foot``: at least one foot rests on the floor (a leg is lifted or crossing);
+    - ``seated``: the pelvis rests on the chair seat and is over it;
+    - ``climbing``: at least three of the four limbs rest on the ladder (hands on rungs,
+      feet on rungs or the floor): one limb at a time moves to the next rung.
+    """
+    floor = [gaps.rests(f"{s}foot_floor") for s in "lr"]
+    if rule == "feet":
+        return all(floor)
+    if rule == "one_foot":
+        return any(floor)
+    if rule == "seated":
+        return gaps.seated
+    if rule == "climbing":
+        limbs = [gaps.rests("lhand_rung"), gaps.rests("rhand_rung"),
+                 gaps.foot_supported("l"), gaps.foot_supported("r")]
+        return sum(limbs) >= 3
+    raise UnknownNameError(f"unknown support rule {rule!r}; known: {', '.join(RULES)}")
