@@ -27,3 +27,16 @@ def cmu_dir() -> Path:
     if not (CMU / "asfamc").is_dir():
         pytest.skip("CMU mocap not found at ../shared/data/cmu")
     return CMU
+
+
+@pytest.fixture(scope="session")
+def cmu_amc(cmu_dir: Path):
+    """Loader of real CMU clips: ``cmu_amc("13", "13_29")`` -> (ASF skeleton, AMC motion)
+    of subject 13's clip 13_29 (skips when the CMU data is absent)."""
+    from topoik_robot.motions import read_amc, read_asf
+
+    def load(subject: str, clip: str):
+        sk = read_asf(cmu_dir / "asfamc" / subject / f"{subject}.asf")
+        return sk, read_amc(cmu_dir / "asfamc" / subject / f"{clip}.amc", sk)
+
+    return load

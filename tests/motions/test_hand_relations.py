@@ -2,27 +2,19 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from topoik_robot.motions import asf_forward_kinematics, read_amc, read_asf, retarget_amc
+from topoik_robot.motions import asf_forward_kinematics, retarget_amc
 from topoik_robot.motions.conventions import U, bone_layout
 from topoik_robot.motions.hand_relations import body_distance, hand_relation_targets
 from topoik_robot.motions.retarget import asf_leg
 
 
-def read_clip(folder: Path, clip: str):
-    """The ASF skeleton (``<folder name>.asf``) and AMC clip ``clip`` of one CMU subject."""
-    sk = read_asf(folder / f"{folder.name}.asf")
-    return sk, read_amc(folder / f"{clip}.amc", sk)
-
-
-def test_hand_relations_follow_source(character, cmu_dir: Path) -> None:
+def test_hand_relations_follow_source(character, cmu_amc) -> None:
     """131_04 (left hand on the hip, a subject with narrower hips and shorter upper arms):
     the IK step brings each near-body hand joint to the source's position relative to the
     hips/thighs/trunk, and changes nothing for hands far from the body."""
-    sk, mo = read_clip(cmu_dir / "asfamc" / "131", "131_04")
+    sk, mo = cmu_amc("131", "131_04")
     lay = bone_layout(character)
     names = character.body_names
     ratio = lay.leg / asf_leg(sk)
@@ -54,12 +46,12 @@ def test_hand_relations_follow_source(character, cmu_dir: Path) -> None:
     assert np.percentile(errs[True], 90) < 0.5 * np.percentile(errs[False], 90)
 
 
-def test_hand_relations_never_pull_a_hand_into_the_body(character, cmu_dir: Path) -> None:
+def test_hand_relations_never_pull_a_hand_into_the_body(character, cmu_amc) -> None:
     """CMU 143's skeleton puts its wrist joints at the hip-joint centres at rest (frame 0):
     copying that relation would sink the hands 5-8 cm into the thighs. The relation step
     only moves hands away from the hips/thighs/trunk, so those frames keep the copied
     angles and each hand ends no nearer the body's segments than the angle copy put it."""
-    sk, mo = read_clip(cmu_dir / "asfamc" / "143", "143_35")
+    sk, mo = cmu_amc("143", "143_35")
     names = character.body_names
 
     def nearest(poses: np.ndarray, side: str) -> np.ndarray:

@@ -2,19 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from topoik_robot.motions import (
-    AmcMotion,
-    AsfSkeleton,
-    asf_forward_kinematics,
-    read_amc,
-    read_asf,
-    retarget_amc,
-)
+from topoik_robot.motions import asf_forward_kinematics, retarget_amc
 from topoik_robot.motions.conventions import U
 
 #: humanoid bone -> the body at its end (for bone-direction checks)
@@ -27,17 +18,11 @@ BONE_END = {
 }
 
 
-def load_clip(cmu: Path, subject: str, clip: str) -> tuple[AsfSkeleton, AmcMotion]:
-    """The ASF skeleton and an AMC clip of CMU ``subject`` (``cmu``: the ``cmu_dir`` fixture)."""
-    sk = read_asf(cmu / "asfamc" / subject / f"{subject}.asf")
-    return sk, read_amc(cmu / "asfamc" / subject / f"{clip}.amc", sk)
-
-
 @pytest.mark.parametrize(("subject", "clip"), [("13", "13_29"), ("135", "135_06"),
                                                ("19", "19_15")])
-def test_amc_directions_match_file_fk(character, cmu_dir: Path, subject: str, clip: str) -> None:
+def test_amc_directions_match_file_fk(character, cmu_amc, subject: str, clip: str) -> None:
     """Retargeted bone directions agree with the ASF/AMC's own Acclaim forward kinematics."""
-    sk, mo = load_clip(cmu_dir, subject, clip)
+    sk, mo = cmu_amc(subject, clip)
     r = retarget_amc(sk, mo, character, subsample=6)
     pts = character.points_batch(r.poses)
     _, start, end = asf_forward_kinematics(sk, mo, r.frames)
@@ -56,9 +41,9 @@ def test_amc_directions_match_file_fk(character, cmu_dir: Path, subject: str, cl
     assert character.within_ranges(r.poses)
 
 
-def test_standing_frames_on_floor(character, cmu_dir: Path) -> None:
+def test_standing_frames_on_floor(character, cmu_amc) -> None:
     """Standing frames of 13_29: feet within a few cm of the floor, head 1.5-1.9 m high."""
-    sk, mo = load_clip(cmu_dir, "13", "13_29")
+    sk, mo = cmu_amc("13", "13_29")
     r = retarget_amc(sk, mo, character, subsample=4)
     q = r.poses
     deg = np.rad2deg
@@ -80,8 +65,8 @@ def test_standing_frames_on_floor(character, cmu_dir: Path) -> None:
     assert np.mean((head > 1.5) & (head < 1.9)) > 0.95
 
 
-def test_subsample_and_frames(character, cmu_dir: Path) -> None:
-    sk, mo = load_clip(cmu_dir, "13", "13_34")
+def test_subsample_and_frames(character, cmu_amc) -> None:
+    sk, mo = cmu_amc("13", "13_34")
     r = retarget_amc(sk, mo, character, subsample=10)
     assert len(r) == len(range(0, mo.n_frames, 10))
     np.testing.assert_array_equal(r.frames, np.arange(0, mo.n_frames, 10))
@@ -92,9 +77,9 @@ def test_subsample_and_frames(character, cmu_dir: Path) -> None:
         retarget_amc(sk, mo, character, subsample=0)
 
 
-def test_clamps_are_counted(character, cmu_dir: Path) -> None:
+def test_clamps_are_counted(character, cmu_amc) -> None:
     """An angle outside its range is clamped and counted."""
-    sk, mo = load_clip(cmu_dir, "13", "13_34")
+    sk, mo = cmu_amc("13", "13_34")
     mo.values["ltibia"][:3, 0] = -60.0  # hyper-extended knee, range starts at -10
     r = retarget_amc(sk, mo, character, frames=[0, 1, 2, 3])
     assert r.clamped.get("ltibia_rx", 0) >= 3

@@ -14,18 +14,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from ..errors import MotionFileError
 from ..rotations import euler_matrix
 
-if TYPE_CHECKING:
-    from .amc import AmcMotion
-
 #: One ASF length unit is (1/0.45) inch for CMU files with ``:units length 0.45``.
 INCH = 0.0254
+
+
+class BoneValues(Protocol):
+    """Per-frame values of the bones (an :class:`~.amc.AmcMotion`): ``values[name]``
+    (T, n_dofs) in the skeleton's dof order and units, ``values["root"]`` (T, 6)."""
+
+    @property
+    def values(self) -> dict[str, np.ndarray]: ...
+
+    @property
+    def n_frames(self) -> int: ...
 
 
 @dataclass(frozen=True)
@@ -212,7 +220,7 @@ def read_asf(path: str | Path) -> AsfSkeleton:
 
 
 def asf_forward_kinematics(
-    skeleton: AsfSkeleton, motion: AmcMotion, frames: np.ndarray | None = None
+    skeleton: AsfSkeleton, motion: BoneValues, frames: np.ndarray | None = None
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Acclaim FK in the file's frame and units: (world rotations, bone starts, bone ends).
 
