@@ -14,18 +14,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from ..errors import MotionFileError
 from ..rotations import euler_matrix
 
-if TYPE_CHECKING:
-    from .amc import AmcMotion
-
 #: One ASF length unit is (1/0.45) inch for CMU files with ``:units length 0.45``.
 INCH = 0.0254
+
+
+class BoneValues(Protocol):
+    """Per-frame values of the bones (an :class:`~.amc.AmcMotion`): ``values[name]``
+    (T, n_dofs) in the skeleton's dof order and units, ``values["root"]`` (T, 6)."""
+
+    @property
+    def values(self) -> dict[str, np.ndarray]: ...
+
+    @property
+    def n_frames(self) -> int: ...
 
 
 @dataclass(frozen=True)
@@ -178,8 +186,7 @@ def read_asf(path: str | Path) -> AsfSkeleton:
             elif key == "limits" or (in_limits and key.startswith("(")):
                 in_limits = True
                 body = stripped[len("limits"):] if key == "limits" else stripped
-                body = body.replace("(", " ").replace(")", " ").split()
-                lo_hi = _floats(body, path, lineno, 2)
+                lo_hi = _floats(body.replace("(", " ").replace(")", " ").split(), path, lineno, 2)
                 bone["limits"].append((float(lo_hi[0]), float(lo_hi[1])))
             elif key in ("id", "bodymass", "cofmass"):
                 pass
@@ -213,7 +220,7 @@ def read_asf(path: str | Path) -> AsfSkeleton:
 
 
 def asf_forward_kinematics(
-    skeleton: AsfSkeleton, motion: AmcMotion, frames: np.ndarray | None = None
+    skeleton: AsfSkeleton, motion: BoneValues, frames: np.ndarray | None = None
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Acclaim FK in the file's frame and units: (world rotations, bone starts, bone ends).
 
