@@ -11,12 +11,12 @@ them, with their qpos addresses, axes and ranges, from the model once per charac
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
+from .._cache import memoize_per_object
 from ..character import Character
 from ..errors import ModelError
 from ..rotations import CMU_TO_MUJOCO
@@ -104,13 +104,8 @@ class BoneLayout:
             raise ModelError(f"humanoid lacks leg bodies: {exc}") from exc
 
 
-#: One layout per live character (weak keys: a character that goes away takes its layout).
-_LAYOUTS: weakref.WeakKeyDictionary[Character, BoneLayout] = weakref.WeakKeyDictionary()
-
-
+@memoize_per_object
 def bone_layout(character: Character) -> BoneLayout:
-    """The :class:`BoneLayout` of ``character``, built on first use."""
-    lay = _LAYOUTS.get(character)
-    if lay is None:
-        lay = _LAYOUTS[character] = BoneLayout(character)
-    return lay
+    """The :class:`BoneLayout` of ``character``, built on first use (one per live
+    character)."""
+    return BoneLayout(character)

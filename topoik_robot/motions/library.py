@@ -28,12 +28,12 @@ from __future__ import annotations
 import hashlib
 import re
 import time
-from functools import lru_cache
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from .._cache import memoize
 from .._progress import progress as progress_bar
 from .._resources import data_path
 from ..audit import ContactAudit
@@ -179,7 +179,7 @@ def provenance(kind: str) -> dict[str, str]:
             "mujoco_version": mujoco.__version__, "numpy_version": np.__version__}
 
 
-@lru_cache(maxsize=3)
+@memoize(3)
 def _cached(kind: str) -> tuple[np.ndarray, tuple[str, ...], np.ndarray, np.ndarray]:
     q, s, r, f = generate(kind)
     return q, tuple(s), r, f
