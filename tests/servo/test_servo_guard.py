@@ -269,7 +269,7 @@ def test_a_late_reply_is_held_through_or_fatal_by_policy():
 def test_real_ports_open_exclusively_and_missing_ones_say_so(tmp_path):
     import os
 
-    from topoik_robot.servo.driver import latency_advice, make_port_handler
+    from topoik_robot.servo.port import latency_advice, make_port_handler
 
     with pytest.raises(ServoCommError, match="no such port; use --port mock"):
         make_port_handler(str(tmp_path / "ttyUSB9"))

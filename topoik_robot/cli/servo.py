@@ -208,7 +208,7 @@ def _load_map(args: argparse.Namespace):
 def _make_port(args: argparse.Namespace, smap) -> object:
     """The bus emulator for ``--port mock`` (latency, faults), else the device path."""
     if args.port != MOCK_PORT:
-        from ..servo.driver import latency_advice, latency_timer_of
+        from ..servo.port import latency_advice, latency_timer_of
 
         hint = latency_advice(args.port, latency_timer_of(args.port))
         if hint:
@@ -403,8 +403,8 @@ def cmd_reboot(args: argparse.Namespace) -> int:
 
 
 def cmd_scan(args: argparse.Namespace) -> int:
-    from ..servo.driver import scan_bus
     from ..servo.emulator import MockBus
+    from ..servo.scan import scan_bus
     from ..servo.servo_map import ServoMap
 
     try:

@@ -27,10 +27,22 @@ __all__ = [
 
 def __getattr__(name: str):
     # driver.py only touches dynamixel_sdk inside methods, but keep it lazy anyway
-    if name in ("DynamixelDriver", "PlaybackReport", "ServoStatus", "scan_bus"):
-        from . import driver
+    if name == "DynamixelDriver":
+        from .driver import DynamixelDriver
 
-        return getattr(driver, name)
+        return DynamixelDriver
+    if name == "PlaybackReport":
+        from .playback import PlaybackReport
+
+        return PlaybackReport
+    if name == "ServoStatus":
+        from .status import ServoStatus
+
+        return ServoStatus
+    if name == "scan_bus":
+        from .scan import scan_bus
+
+        return scan_bus
     if name == "PoseGuard":
         from .guard import PoseGuard
 

@@ -86,6 +86,13 @@ class ServoModel:
         name = self.roles.get(role)
         return self.item(name) if name else None
 
+    def role_item(self, role: str) -> Item:
+        """The item of a role every model has (``goal``, ``present``, ``torque``, ...)."""
+        it = self.role(role)
+        if it is None:
+            raise ServoError(f"{self.name} has no control-table item for {role!r}")
+        return it
+
     def item_at(self, address: int) -> Item | None:
         for it in self.items:
             if it.address <= address < it.end:

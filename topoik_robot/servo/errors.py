@@ -18,6 +18,7 @@ class ServoCommError(ServoError):
     """
 
     critical = True
+    noise = False  # every attempt was corrupted: electrical noise rather than silence
 
     def __init__(self, message: str, servo_ids: tuple[int, ...] = ()) -> None:
         super().__init__(message)

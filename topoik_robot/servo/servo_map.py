@@ -346,6 +346,11 @@ class ServoMap:
         except KeyError:
             raise ServoMapError(f"no servo drives joint {joint!r} in map {self.name}") from None
 
+    def label_of(self, servo_id: int) -> str:
+        """``servo ID (joint)``, or ``servo ID`` for an id the map does not hold."""
+        spec = self._by_id.get(servo_id)
+        return spec.label if spec is not None else f"servo {servo_id}"
+
     def index_of(self, servo_id: int) -> int:
         return self.servos.index(self.by_id(servo_id))
 

@@ -43,6 +43,7 @@ from __future__ import annotations
 import errno
 import random
 import re
+import time
 from collections.abc import Callable, Mapping
 
 from .. import packets as P
@@ -161,6 +162,13 @@ class MockBus:
     @property
     def simulated(self) -> bool:
         return hasattr(self.clock, "advance")
+
+    def sleep(self, dt: float) -> None:
+        """Wait ``dt`` seconds on the bus clock: simulated time jumps, wall time sleeps."""
+        if self.simulated:
+            self._advance(dt)
+        else:
+            time.sleep(dt)
 
     # ------------------------------------------------------------------ SDK glue
     def open_serial(self, port: str = "mock", baudrate: int | None = None) -> MockSerial:

@@ -10,9 +10,10 @@ packet timeouts run in simulated time.
 from __future__ import annotations
 
 import errno
+import functools
 from typing import TYPE_CHECKING
 
-from ..errors import require_sdk
+from ..port import latency_timer_handler_class
 
 if TYPE_CHECKING:
     from .bus import MockBus
@@ -66,17 +67,11 @@ class MockSerial:
         self.is_open = True
 
 
-_PORT_HANDLER_CLASS = None
-
-
-def mock_port_handler_class():
+@functools.cache
+def mock_port_handler_class() -> type:
     """The ``PortHandler`` subclass for a :class:`MockBus` (built lazily: needs the SDK)."""
-    global _PORT_HANDLER_CLASS
-    if _PORT_HANDLER_CLASS is not None:
-        return _PORT_HANDLER_CLASS
-    sdk = require_sdk()
 
-    class MockPortHandler(sdk.PortHandler):
+    class MockPortHandler(latency_timer_handler_class()):  # type: ignore[misc]  # built at run time
         """A real SDK PortHandler; ``openPort`` installs a :class:`MockSerial`.
 
         Packet timeouts use the bus clock (simulated time with a :class:`SimClock`), and
@@ -90,25 +85,10 @@ def mock_port_handler_class():
             self.baudrate = bus.baudrate
             self.latency_timer_ms = latency_timer_ms
 
-        def setupPort(self, cflag_baud):  # noqa: N802 - SDK name
-            if self.is_open:
-                self.closePort()
-            self.ser = self.bus.open_serial(self.port_name, self.baudrate)
-            self.is_open = True
-            self.ser.reset_input_buffer()
-            self.tx_time_per_byte = (1000.0 / self.baudrate) * 10.0
-            return True
+        def open_serial(self) -> MockSerial:
+            return self.bus.open_serial(self.port_name, self.baudrate)
 
-        def getCurrentTime(self):  # noqa: N802 - SDK name; milliseconds
+        def getCurrentTime(self) -> float:  # noqa: N802 - SDK name; milliseconds
             return self.bus.time_ms()
 
-        def setPacketTimeout(self, packet_length):  # noqa: N802 - SDK name
-            if self.latency_timer_ms is None:
-                return super().setPacketTimeout(packet_length)
-            self.packet_start_time = self.getCurrentTime()
-            self.packet_timeout = (self.tx_time_per_byte * packet_length
-                                   + self.latency_timer_ms * 2.0 + 2.0)
-            return None
-
-    _PORT_HANDLER_CLASS = MockPortHandler
     return MockPortHandler

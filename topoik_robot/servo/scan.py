@@ -1,0 +1,54 @@
+"""Finding the servos on a bus, without a servo map: ping at each baud rate."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from .control_table import MODEL_BY_NUMBER
+from .errors import require_sdk
+from .link import COMM_SUCCESS
+from .port import open_port
+
+
+@dataclass(frozen=True)
+class FoundServo:
+    """A servo that answered a ping."""
+
+    id: int
+    model_number: int
+    firmware: int | None  # only a broadcast ping (Protocol 2.0) reports it
+    baudrate: int
+
+    @property
+    def model_name(self) -> str:
+        m = MODEL_BY_NUMBER.get(self.model_number)
+        return m.name if m else f"unknown model {self.model_number}"
+
+
+def scan_bus(port: object, *, protocol: float = 2.0,
+             baudrates: Iterable[int] = (2_000_000, 1_000_000, 57_600),
+             ids: Iterable[int] | None = None,
+             latency_timer_ms: float | None = None) -> list[FoundServo]:
+    """Find servos: broadcast ping (Protocol 2.0) or a ping per id (1.0), per baud rate.
+
+    ``port`` is a device path or a bus emulator.
+    """
+    sdk = require_sdk()
+    found: list[FoundServo] = []
+    for baud in baudrates:
+        ph = open_port(port, baud, latency_timer_ms)
+        pk = sdk.PacketHandler(protocol)
+        try:
+            if protocol == 2.0 and ids is None:
+                data, result = pk.broadcastPing(ph)
+                for sid, (number, fw) in sorted((data or {}).items()):
+                    found.append(FoundServo(sid, number, fw, baud))
+            else:
+                for sid in (ids if ids is not None else range(0, 253)):
+                    number, result, _ = pk.ping(ph, sid)
+                    if result == COMM_SUCCESS:
+                        found.append(FoundServo(sid, number, None, baud))
+        finally:
+            ph.closePort()
+    return found
