@@ -15,7 +15,7 @@ from topoik_robot.servo.errors import (
     ServoFaultError,
 )
 from topoik_robot.servo.guard import PoseGuard
-from topoik_robot.servo.servo_map import load_robotis_offsets
+from topoik_robot.servo.robotis_offsets import load_robotis_offsets
 from topoik_robot.servo.trajectory import approach_path
 
 pytest.importorskip("dynamixel_sdk")

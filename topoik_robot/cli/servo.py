@@ -197,7 +197,8 @@ def _parse_ids(text: str) -> list[int]:
 
 
 def _load_map(args: argparse.Namespace):
-    from ..servo.servo_map import ServoMap, load_robotis_offsets
+    from ..servo.robotis_offsets import load_robotis_offsets
+    from ..servo.servo_map import ServoMap
 
     smap = ServoMap.load(args.robot)
     if getattr(args, "offsets", None):

@@ -15,7 +15,8 @@ from .emulator import MockBus, MockServo, SimClock
 from .errors import ServoCommError, ServoDependencyError, ServoFaultError, ServoMapError
 from .pose_map import CHANNELS, Retargeter
 from .robot_model import ServoHumanoid
-from .servo_map import ServoMap, ServoSpec
+from .servo_map import ServoMap
+from .servo_spec import ServoSpec
 
 __all__ = [
     "AX_12A", "CHANNELS", "SERVO_MODELS", "XM430_W350", "DynamixelDriver", "MockBus",

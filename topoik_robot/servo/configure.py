@@ -14,7 +14,7 @@ from collections.abc import Callable
 from .control_table import MODEL_BY_NUMBER
 from .errors import ServoCommError, ServoFaultError
 from .link import ServoLink
-from .servo_map import ServoSpec
+from .servo_spec import ServoSpec
 
 Log = Callable[[str], None]
 

@@ -17,7 +17,8 @@ from typing import Any
 from . import packets as P
 from .control_table import describe_hardware_error
 from .errors import ServoCommError, ServoError, ServoFaultError
-from .servo_map import ServoMap, ServoSpec
+from .servo_map import ServoMap
+from .servo_spec import ServoSpec
 
 COMM_SUCCESS = 0
 COMM_RX_CORRUPT = -3002  # dynamixel_sdk.robotis_def: a reply arrived with a bad CRC

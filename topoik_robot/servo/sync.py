@@ -12,7 +12,8 @@ from collections.abc import Mapping
 
 from .errors import ServoCommError
 from .link import COMM_RX_CORRUPT, COMM_SUCCESS, NOISE_HINT, ServoLink, signed
-from .servo_map import ServoMap, ServoSpec
+from .servo_map import ServoMap
+from .servo_spec import ServoSpec
 
 #: (address, size) of a goal item -> the servos that share it.
 GoalGroups = dict[tuple[int, int], list[ServoSpec]]
