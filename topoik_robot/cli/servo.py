@@ -9,13 +9,21 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import TopoIKError, error_line
 from ..servo.errors import ServoError
 from ..servo.guard import DEFAULT_COLLISION_TOLERANCE
+
+if TYPE_CHECKING:  # the commands import these when they run
+    from ..character import Character
+    from ..servo.driver import DynamixelDriver
+    from ..servo.emulator import MockBus
+    from ..servo.servo_map import ServoMap
 
 DEFAULT_FPS = 30.0
 MOCK_PORT = "mock"
@@ -41,7 +49,7 @@ def _port_args(p: argparse.ArgumentParser, mock_faults: bool = False) -> None:
                             "starts: reboot:ID@T, block:ID@T, unplug@T, crc:P (repeatable)")
 
 
-def add_subcommands(subparsers) -> None:
+def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``servo`` command (``play``, ``scan``, ``read``, ``reboot``)."""
     servo = subparsers.add_parser(
         "servo", help="drive a Dynamixel servo humanoid (optional hardware path)",
@@ -164,17 +172,11 @@ def _scenario_motion(path: Path, fps: float | None) -> tuple[np.ndarray, float]:
     return run.runs["topology"].qpos, float(fps if fps is not None else scenario.fps)
 
 
-def _source(humanoid: str | None):
-    """The source humanoid: a Character when available, else the MJCF path."""
-    try:
-        from ..character import Character
-    except ImportError:  # pragma: no cover - the foundation is always there
-        Character = None
-    if Character is not None:
-        return Character(humanoid) if humanoid else Character()
-    from .._resources import data_path
+def _source(humanoid: str | None) -> Character:
+    """The source humanoid: ``humanoid`` (an MJCF path) or the packaged one."""
+    from ..character import Character
 
-    return humanoid or data_path("models", "humanoid.xml")
+    return Character(humanoid) if humanoid else Character()
 
 
 def _parse_ids(text: str) -> list[int]:
@@ -196,7 +198,7 @@ def _parse_ids(text: str) -> list[int]:
     return ids
 
 
-def _load_map(args: argparse.Namespace):
+def _load_map(args: argparse.Namespace) -> ServoMap:
     from ..servo.robotis_offsets import load_robotis_offsets
     from ..servo.servo_map import ServoMap
 
@@ -206,7 +208,7 @@ def _load_map(args: argparse.Namespace):
     return smap
 
 
-def _make_port(args: argparse.Namespace, smap) -> object:
+def _make_port(args: argparse.Namespace, smap: ServoMap) -> MockBus | str:
     """The bus emulator for ``--port mock`` (latency, faults), else the device path."""
     if args.port != MOCK_PORT:
         from ..servo.port import latency_advice, latency_timer_of
@@ -214,7 +216,7 @@ def _make_port(args: argparse.Namespace, smap) -> object:
         hint = latency_advice(args.port, latency_timer_of(args.port))
         if hint:
             print(f"note: {hint}")
-        return args.port
+        return str(args.port)
     from ..servo.emulator import MockBus, wall_clock
 
     if not (np.isfinite(args.mock_latency_ms) and args.mock_latency_ms >= 0):
@@ -236,7 +238,7 @@ def _check_writable(path: str | Path) -> Path:
     return p
 
 
-def ticks_csv(smap, record: list[tuple[float, dict[int, int]]]) -> str:
+def ticks_csv(smap: ServoMap, record: list[tuple[float, dict[int, int]]]) -> str:
     """One row per sent cycle: time (s, from the first) and every servo's goal tick."""
     lines = ["time_s," + ",".join(smap.joint_names)]
     t0 = record[0][0] if record else 0.0
@@ -256,7 +258,7 @@ def _confirm(args: argparse.Namespace, question: str) -> bool:
         return False
 
 
-def _servo_angles(smap, qpos: np.ndarray, humanoid: str | None, resolve: bool = True
+def _servo_angles(smap: ServoMap, qpos: np.ndarray, humanoid: str | None, resolve: bool = True
                   ) -> np.ndarray:
     """Retarget (T, nq) humanoid poses to the map's joint angles (T, S), then resolve the
     robot's self-contacts on its model (when the map names one)."""
@@ -283,9 +285,9 @@ class _Session:
 
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
-        self.drv = None
+        self.drv: DynamixelDriver | None = None
 
-    def driver(self, smap, port, **kwargs):
+    def driver(self, smap: ServoMap, port: MockBus | str, **kwargs: Any) -> DynamixelDriver:
         from ..servo.driver import DynamixelDriver
 
         self.drv = DynamixelDriver(smap, port, retries=self.args.retries,
@@ -293,7 +295,8 @@ class _Session:
         return self.drv
 
 
-def _on_bus(args: argparse.Namespace, body, finish=None) -> int:
+def _on_bus(args: argparse.Namespace, body: Callable[[_Session], int | None],
+            finish: Callable[[DynamixelDriver], None] | None = None) -> int:
     """Run ``body(session)``: one error line on failure, the driver always closed, then
     ``finish(driver)``. Returns ``body``'s exit code (0 when it returns None)."""
     session = _Session(args)
@@ -337,8 +340,9 @@ def cmd_play(args: argparse.Namespace) -> int:
             print("warning: --allow-collisions: self-penetration is not checked",
                   file=sys.stderr)
         port = _make_port(args, smap)
-        if args.port == MOCK_PORT:
-            print(f"dry run against the Dynamixel bus emulator, emulating {port.latency_ms:g} "
+        bus = port if not isinstance(port, str) else None  # --port mock
+        if bus is not None:
+            print(f"dry run against the Dynamixel bus emulator, emulating {bus.latency_ms:g} "
                   f"ms of USB latency (the FTDI default is 16 ms; --mock-latency-ms changes it)")
         drv = session.driver(smap, port, log=print, guard=guard)
         drv.connect()
@@ -352,13 +356,13 @@ def cmd_play(args: argparse.Namespace) -> int:
         drv.enable_torque()
         if export is not None:
             drv.record = []  # one row per stream cycle from here on
-        if args.port == MOCK_PORT:
+        if bus is not None:
             for spec in args.mock_fault:
-                port.inject(spec, offset=port.now())
+                bus.inject(spec, offset=bus.now())
         drv.stream(plan)
         return 0
 
-    def finish(drv) -> None:
+    def finish(drv: DynamixelDriver) -> None:
         if args.export and drv.record:
             atomic_write_text(args.export, ticks_csv(drv.map, drv.record))
             print(f"wrote {len(drv.record)} cycles to {args.export}")
@@ -418,14 +422,16 @@ def cmd_scan(args: argparse.Namespace) -> int:
         else:
             bauds = [2_000_000, 1_000_000, 57_600]
         ids = _parse_ids(args.ids) if args.ids else None
-        if args.port == MOCK_PORT:  # the emulated adapter's latency timer: --latency-ms
-            port: object = MockBus.from_servo_map(
+        port: MockBus | str
+        if smap is not None and args.port == MOCK_PORT:  # (mock always loads a map)
+            # the emulated adapter's latency timer: --latency-ms
+            port = MockBus.from_servo_map(
                 smap, latency_ms=MOCK_LATENCY_MS if args.latency_ms is None else args.latency_ms)
             if smap.power is not None:  # the emulated board powers the servos first
                 port.power_mem[smap.power.address] = smap.power.value
             print(f"scanning the bus emulator holding {smap.name}")
         else:
-            port = args.port
+            port = str(args.port)
         found = scan_bus(port, protocol=protocol, baudrates=bauds, ids=ids,
                          latency_timer_ms=args.latency_ms)
         for f in found:
@@ -440,11 +446,11 @@ def cmd_scan(args: argparse.Namespace) -> int:
         by_id = {f.id: f for f in found}
         problems = []
         for s in smap.servos:
-            f = by_id.get(s.id)
-            if f is None:
+            seen = by_id.get(s.id)
+            if seen is None:
                 problems.append(f"{s.label}: missing")
-            elif f.model_number != s.model.model_number:
-                problems.append(f"{s.label}: found {f.model_name}, expected {s.model.name}")
+            elif seen.model_number != s.model.model_number:
+                problems.append(f"{s.label}: found {seen.model_name}, expected {s.model.name}")
         extra = sorted(set(by_id) - set(smap.ids))
         if extra:
             print(f"not in the map: ids {', '.join(map(str, extra))}")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..errors import ServoError
 
 
@@ -56,8 +58,11 @@ class ServoDependencyError(ServoError, ImportError):
     """The optional ``servo`` extra (dynamixel-sdk, pyserial) is not installed."""
 
 
-def require_sdk():
-    """Import ``dynamixel_sdk`` lazily with a clear error when the extra is missing."""
+def require_sdk() -> Any:
+    """Import ``dynamixel_sdk`` lazily with a clear error when the extra is missing.
+
+    ``Any``: the SDK ships no type information.
+    """
     try:
         import dynamixel_sdk  # noqa: PLC0415
     except ImportError as exc:  # pragma: no cover - exercised only without the extra

@@ -86,10 +86,19 @@ def latency_timer_handler_class() -> type:
     """
     sdk = require_sdk()
 
-    class LatencyTimerPortHandler(sdk.PortHandler):  # type: ignore[name-defined,misc]  # the SDK is untyped and imported at run time
+    # mypy cannot see a base class imported at run time (the SDK is an optional extra)
+    class LatencyTimerPortHandler(sdk.PortHandler):  # type: ignore[name-defined]
         """A ``PortHandler`` whose ``setupPort`` opens ``open_serial()``."""
 
         latency_timer_ms: float | None = None
+        # set by the SDK's PortHandler.__init__
+        is_open: bool
+        ser: Any
+        baudrate: int
+        port_name: str
+        tx_time_per_byte: float
+        packet_start_time: float
+        packet_timeout: float
 
         def open_serial(self) -> Any:
             raise NotImplementedError

@@ -42,12 +42,16 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from ..errors import ModelError, PoseError
 from ..rotations import rot_x, rot_y
+
+if TYPE_CHECKING:  # servo_map imports the channels from here
+    from .servo_map import ServoMap
 
 SIDES = ("r", "l")
 
@@ -369,7 +373,7 @@ class Retargeter:
             out = np.unwrap(out, axis=0)
         return out
 
-    def servo_angles(self, servo_map: object, qpos: np.ndarray) -> np.ndarray:
+    def servo_angles(self, servo_map: ServoMap, qpos: np.ndarray) -> np.ndarray:
         """Clamped joint angles of ``servo_map``'s servos: (nq,) -> (S,), (T, nq) -> (T, S)."""
         q = np.asarray(qpos, dtype=float)
         if q.ndim == 1:

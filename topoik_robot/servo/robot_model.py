@@ -11,6 +11,7 @@ import numpy as np
 from .._resources import data_path
 from ..errors import ModelError
 from .errors import ServoMapError
+from .servo_map import ServoMap
 
 #: Bone endpoints of the servo humanoid (body origins), as (start, end) body names.
 BONES: dict[str, tuple[str, str]] = {
@@ -60,7 +61,7 @@ class ServoHumanoid:
             q[self._qadr[name]] = a
         return q
 
-    def qpos_from_map(self, servo_map: object, angles: np.ndarray) -> np.ndarray:
+    def qpos_from_map(self, servo_map: ServoMap, angles: np.ndarray) -> np.ndarray:
         return self.qpos(servo_map.angles_by_joint(angles))
 
     def kinematics(self, qpos: np.ndarray) -> mujoco.MjData:
@@ -95,7 +96,7 @@ class ServoHumanoid:
                                    float(-c.dist)))
         return out
 
-    def angles_from_qpos(self, servo_map: object, qpos: np.ndarray) -> np.ndarray:
+    def angles_from_qpos(self, servo_map: ServoMap, qpos: np.ndarray) -> np.ndarray:
         """The map's joint angles (S,) read back from a robot qpos (nq,)."""
         q = np.asarray(qpos, dtype=float)
         try:

@@ -17,6 +17,7 @@ import numpy as np
 from ..contacts import ContactConstraints, resolve_contacts
 from .errors import ServoError
 from .robot_model import ServoHumanoid
+from .servo_map import ServoMap
 
 DEFAULT_CLEARANCE = 0.004  # m kept between robot parts: room for tick rounding and interpolation
 DEFAULT_MARGIN = 0.03  # m: pairs closer than this become constraints
@@ -37,7 +38,7 @@ class ResolvedMotion:
 class SelfContactResolver:
     """Resolves the self-contacts of joint-angle poses of ``servo_map``'s robot model."""
 
-    def __init__(self, servo_map: object, robot: ServoHumanoid | None = None, *,
+    def __init__(self, servo_map: ServoMap, robot: ServoHumanoid | None = None, *,
                  clearance: float = DEFAULT_CLEARANCE, margin: float = DEFAULT_MARGIN,
                  max_displacement: float = DEFAULT_MAX_DISPLACEMENT) -> None:
         if robot is None:

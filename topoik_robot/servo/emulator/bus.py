@@ -221,9 +221,9 @@ class MockBus:
         self.tx_log.append(bytes(data))
         if self._corrupt_instructions and len(data) > 3:
             self._corrupt_instructions -= 1
-            data = bytearray(data)
-            data[-3] ^= 0x5A  # last parameter byte: the servo's CRC check fails
-            data = bytes(data)
+            damaged = bytearray(data)
+            damaged[-3] ^= 0x5A  # last parameter byte: the servo's CRC check fails
+            data = bytes(damaged)
         if self.wire_time:
             self._advance(len(data) * 10.0 / baudrate)
         header = P.HEADER2 if self.protocol == 2.0 else P.HEADER1
@@ -260,18 +260,17 @@ class MockBus:
                                              self._rng.random() < self.crc_rate):
             if self._corrupt.get(sid, 0) > 0:
                 self._corrupt[sid] -= 1
-            packet = bytearray(packet)
-            packet[-1] ^= 0xFF  # breaks the CRC / checksum
-            packet = bytes(packet)
+            damaged = bytearray(packet)
+            damaged[-1] ^= 0xFF  # breaks the CRC / checksum
+            packet = bytes(damaged)
         if self.wire_time and self.serial is not None:
             self._advance(servo.get("return_delay_time") * 2e-6
                           + len(packet) * 10.0 / self.serial.baudrate)
         self._send_raw(packet)
 
     # ------------------------------------------------------------------ dispatch
-    def _dispatch_power_board(self, pkt: P.Packet) -> None:
-        """The power board (Protocol 2.0): PING, READ and WRITE of its memory."""
-        bid = self.power[0]
+    def _dispatch_power_board(self, pkt: P.Packet, bid: int) -> None:
+        """The power board ``bid`` (Protocol 2.0): PING, READ and WRITE of its memory."""
         if not pkt.crc_ok:
             return
         prm = pkt.params
@@ -294,7 +293,7 @@ class MockBus:
 
     def _dispatch(self, pkt: P.Packet, baudrate: float) -> None:
         if self.power is not None and pkt.id == self.power[0] and self.protocol == 2.0:
-            self._dispatch_power_board(pkt)
+            self._dispatch_power_board(pkt, self.power[0])
             return
         listeners = self._listeners(baudrate)
         if pkt.id == P.BROADCAST_ID:
@@ -414,7 +413,7 @@ class MockBus:
         kind, sid, value = self.parse_fault(spec)
         if kind == "crc":
             self.crc_rate = value
-        elif kind == "unplug":
+        elif sid is None:  # unplug, the one timed fault without a servo id
             self.unplug(at=offset + value)
         else:
             (self.reboot_servo if kind == "reboot" else self.block)(sid, at=offset + value)

@@ -182,7 +182,7 @@ class MockServo:
 
     def _goal_within_limits(self, value: int) -> bool:
         m = self.model
-        lo_it, hi_it = m.role("min_limit"), m.role("max_limit")
+        lo_it, hi_it = m.role_item("min_limit"), m.role_item("max_limit")
         op = m.role("operating_mode")
         if op is not None and self.get(op.name) not in (3,):
             return True  # limits apply to position control mode only
@@ -195,7 +195,7 @@ class MockServo:
               ) -> int:
         """Apply a write atomically; returns the Protocol 2.0 error number (0 = done)."""
         err = self.check_write(address, data)
-        goal = self.model.role("goal")
+        goal = self.model.role_item("goal")
         if log is not None and address <= goal.address and address + len(data) >= goal.end:
             off = goal.address - address
             log.append(GoalWrite(t, self.id, goal.decode(data[off:off + goal.size]), err == 0, err))
@@ -203,7 +203,7 @@ class MockServo:
         if err:
             return err
         self.mem[address:address + len(data)] = data
-        torque_item = self.model.role("torque")
+        torque_item = self.model.role_item("torque")
         if torque_item.address >= address and torque_item.address < address + len(data):
             if self.torque and self.hardware_error & self.get("shutdown"):
                 self._set("torque_enable", 0)  # shut down: torque stays off until reboot
