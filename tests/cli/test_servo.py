@@ -1,8 +1,13 @@
-"""``topoik servo play|scan`` wiring (run through a stand-in top-level parser)."""
+"""``topoik servo`` (run through a stand-in top-level parser): play, read, reboot, scan.
+
+Every fault ends in one line naming the joint or the port (no traceback, non-zero exit),
+the packaged scenarios play on the emulator without --allow-collisions, and ``--export``
+writes what was streamed."""
 
 from __future__ import annotations
 
 import argparse
+import csv
 
 import numpy as np
 import pytest
@@ -11,8 +16,10 @@ from topoik_robot import Character, MotionDatabase
 from topoik_robot._resources import data_path
 from topoik_robot.cli.servo import add_subcommands, load_motion
 from topoik_robot.errors import TopoIKError
+from topoik_robot.servo import MockBus, ServoMap
 
 pytest.importorskip("dynamixel_sdk")
+SMAP = ServoMap.load()
 
 
 def run(argv, capsys):
@@ -137,3 +144,151 @@ def test_play_a_scenario_synthesizes_then_streams(capsys):
                          capsys)
     assert code == 0, err
     assert "240" in out + err  # every synthesized frame was streamed
+
+
+def one_line_error(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def knee_bend(tmp_path_factory):
+    """2 s of standing, then both knees (and hips) bend 60 degrees over 2 s."""
+    ch = Character()
+    q = np.repeat(ch.standing_pose()[None], 120, axis=0)
+    bend = np.r_[np.zeros(60), np.linspace(0.0, np.radians(60), 60)]
+    for side in "rl":
+        q[:, ch.hinge_qpos[ch.joint_index(f"{side}tibia_rx")]] += bend
+        q[:, ch.hinge_qpos[ch.joint_index(f"{side}femur_rx")]] -= bend / 2
+    path = tmp_path_factory.mktemp("motion") / "knees.npz"
+    np.savez(path, qpos=q, fps=np.float64(30.0))
+    return path
+
+
+FAST = ["--port", "mock", "--mock-latency-ms", "0"]
+
+
+@pytest.mark.parametrize("fault, needle", [
+    ("reboot:13@1.0", "servo 13 (r_knee): torque went off by itself"),
+    ("block:14@0.5", "servo 14 (l_knee):"),
+    ("unplug@1.0", "lost the servo port mock"),
+    ("crc:0.01", "electrical noise or a wiring problem"),
+])
+def test_every_injected_fault_ends_in_one_line(knee_bend, fault, needle, capsys):
+    code, out, err = run(["servo", "play", str(knee_bend), *FAST, "--mock-fault", fault],
+                         capsys)
+    assert code == 1
+    assert needle in one_line_error(err)
+
+
+def test_blocked_joint_holds_the_pose_with_torque_on(knee_bend, capsys):
+    code, out, err = run(["servo", "play", str(knee_bend), *FAST, "--mock-fault",
+                          "block:14@0.5"], capsys)
+    line = one_line_error(err)
+    assert code == 1 and "tracking error" in line and "holding the pose" in line
+    assert "torque stays on" in out
+
+
+def test_retries_zero_rate_bounds_and_missing_port(knee_bend, capsys):
+    for extra, needle in ((["--retries", "0"], "retries must be an integer of at least 1"),
+                          (["--rate", "5000"], "--rate must be in (0, 1000] Hz"),
+                          (["--rate", "900"], "use at most")):
+        code, _, err = run(["servo", "play", str(knee_bend), "--port", "mock", *extra], capsys)
+        assert code == 1 and needle in one_line_error(err)
+    code, _, err = run(["servo", "play", str(knee_bend), "--port", "/dev/ttyNOSUCH0"], capsys)
+    assert code == 1
+    assert one_line_error(err).endswith("no such port; use --port mock for a dry run")
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "nan"])
+def test_damaged_motion_file_names_the_file(knee_bend, tmp_path, damage, capsys):
+    raw = knee_bend.read_bytes()
+    bad = tmp_path / f"{damage}.npz"
+    if damage == "truncate":
+        bad.write_bytes(raw[: len(raw) // 2])
+    elif damage == "flip":
+        b = bytearray(raw)
+        for k in range(40, len(b), 97):
+            b[k] ^= 0xFF
+        bad.write_bytes(bytes(b))
+    else:
+        with np.load(knee_bend) as z:
+            q = z["qpos"].copy()
+        q[17, 5] = np.nan
+        np.savez(bad, qpos=q)
+    code, _, err = run(["servo", "play", str(bad), *FAST], capsys)
+    line = one_line_error(err)
+    assert code == 1 and str(bad) in line
+    if damage == "nan":
+        assert "frame 17" in line
+
+
+def test_export_writes_one_row_per_cycle_named_by_joint(knee_bend, tmp_path, capsys):
+    out_csv = tmp_path / "ticks.csv"
+    code, out, err = run(["servo", "play", str(knee_bend), *FAST, "--export", str(out_csv)],
+                         capsys)
+    assert code == 0, err
+    rows = list(csv.reader(out_csv.open()))
+    assert rows[0] == ["time_s", *SMAP.joint_names]
+    cycles = int(out.split(" cycles at ")[0].rsplit(" ", 1)[1])
+    assert len(rows) - 1 == cycles
+    t = np.array([float(r[0]) for r in rows[1:]])
+    assert np.all(np.diff(t) > 0) and abs(np.median(np.diff(t)) - 0.02) < 1e-6
+    ticks = np.array([[int(x) for x in r[1:]] for r in rows[1:]])
+    for s, col in zip(SMAP.servos, ticks.T, strict=True):  # within limits, velocity-limited
+        assert col.min() >= s.min_tick and col.max() <= s.max_tick
+        assert np.abs(np.diff(col)).max() <= s.velocity_limit * 0.02 * s.model.ticks_per_rad + 1
+    # standing (last frame before the bend): the arms hang, the soles are flat
+    stand = dict(zip(SMAP.joint_names, ticks[200 + 55], strict=True))
+    assert abs(stand["r_sho_roll"] - 1024) < 150 and abs(stand["l_sho_roll"] - 3072) < 150
+    assert abs(stand["r_ank_roll"] - 2048) < 35 and abs(stand["l_ank_roll"] - 2048) < 35
+    # an unwritable export is refused before anything runs
+    code, out, err = run(["servo", "play", str(knee_bend), *FAST, "--export",
+                          str(tmp_path / "no" / "dir.csv")], capsys)
+    assert code == 1 and "cannot write" in one_line_error(err) and "frames" not in out
+
+
+@pytest.mark.parametrize("name", ["basic", "chair_setup2"])
+def test_packaged_scenarios_play_by_name_without_allow_collisions(name, capsys):
+    code, out, err = run(["servo", "play", name, *FAST], capsys)
+    assert code == 0, err
+    assert "240 frames" in out and "settled" in out
+
+
+def test_read_reboot_and_robotis_offsets(tmp_path, capsys):
+    code, out, err = run(["servo", "read", *FAST], capsys)
+    assert code == 0, err
+    assert "torque off" in out and "r_sho_roll" in out and " 2048 " in out
+    code, out, err = run(["servo", "reboot", "13", *FAST], capsys)
+    assert code == 0 and "servo 13 (r_knee) rebooted" in out
+    yaml = tmp_path / "offset.yaml"
+    yaml.write_text("offset:\n  r_sho_roll: 0.1\n  head_pan: -0.05  # tuned\n")
+    code, out, err = run(["servo", "read", *FAST, "--offsets", str(yaml)], capsys)
+    assert code == 0
+    line = next(x for x in out.splitlines() if "r_sho_roll" in x)
+    assert line.split()[-1] == f"{-np.degrees(0.1):.1f}d"  # tick 2048 = joint angle -0.1
+    yaml.write_text("offset:\n  r_sho_rol: 0.1\n")
+    code, _, err = run(["servo", "read", *FAST, "--offsets", str(yaml)], capsys)
+    assert code == 1 and "r_sho_rol" in one_line_error(err)
+
+
+def test_mock_latency_is_on_by_default_and_said(knee_bend, capsys):
+    bus = MockBus.from_servo_map(SMAP)
+    assert bus.latency_ms == 16.0
+    code, out, _ = run(["servo", "read", "--port", "mock"], capsys)
+    assert code == 0
+
+
+def test_torque_on_asks_on_a_terminal_unless_yes(knee_bend, monkeypatch, capsys):
+    from topoik_robot.cli import servo as cli
+
+    monkeypatch.setattr(cli.sys.stdin, "isatty", lambda: True, raising=False)
+    asked = []
+    monkeypatch.setattr("builtins.input", lambda q: asked.append(q) or "n")
+    args = argparse.Namespace(yes=False, port="/dev/ttyUSB0")
+    assert not cli._confirm(args, "Torque on?") and asked == ["Torque on? [y/N] "]
+    assert cli._confirm(argparse.Namespace(yes=True, port="/dev/ttyUSB0"), "Torque on?")
+    assert cli._confirm(argparse.Namespace(yes=False, port="mock"), "Torque on?")
+    monkeypatch.setattr(cli.sys.stdin, "isatty", lambda: False, raising=False)
+    assert cli._confirm(args, "Torque on?") and len(asked) == 1  # no prompt without a tty

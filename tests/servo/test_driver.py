@@ -18,7 +18,6 @@ from topoik_robot.servo import (
     DynamixelDriver,
     MockBus,
     Retargeter,
-    ServoCommError,
     ServoFaultError,
     ServoMap,
 )
@@ -96,53 +95,11 @@ def test_full_play_of_a_synthesized_motion_ends_within_one_tick():
         assert np.max(np.abs(np.diff(goals))) <= step + 1.0, s.label
 
 
-def test_connect_configures_position_mode_limits_and_speed():
-    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
-    bus.servo(3).set("operating_mode", 1)  # velocity mode
-    bus.servo(3).set("torque_enable", 1)  # torque on: EEPROM is locked until torque off
-    drv = DynamixelDriver(SMAP, bus)
-    drv.connect()
-    drv.configure()
-    s = bus.servo(3)
-    assert s.get("operating_mode") == 3 and not s.torque
-    spec = SMAP.by_id(3)
-    assert (s.get("min_position_limit"), s.get("max_position_limit")) == (spec.min_tick,
-                                                                          spec.max_tick)
-    assert s.get("profile_velocity") == spec.model.velocity_to_units(spec.velocity_limit)
-    assert s.get("return_delay_time") == 0
-    assert all(p.error == 0 for p in statuses(bus))
-    # a second configure writes no EEPROM item (they already match)
-    n_eeprom = sum(1 for p in bus.instructions if p.inst == P.INST_WRITE and p.params[0] < 64)
-    drv.configure()
-    assert sum(1 for p in bus.instructions
-               if p.inst == P.INST_WRITE and p.params[0] < 64) == n_eeprom
-    drv.close()
-
-
 def test_enable_torque_holds_present_positions():
     bus = MockBus.from_servo_map(SMAP, latency_ms=0, present={5: 3000, 6: 100})  # 100 is below the limit
     with DynamixelDriver(SMAP, bus):
         assert bus.servo(5).goal == 3000
         assert bus.servo(6).goal == SMAP.by_id(6).min_tick  # clamped into the map's limits
-
-
-def test_missing_servo_at_connect_is_named():
-    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
-    bus.disconnect(7)
-    bus.disconnect(12)
-    with pytest.raises(ServoCommError) as info:
-        with DynamixelDriver(SMAP, bus):
-            pass
-    assert info.value.servo_ids == (7, 12)
-    assert "servo 7 (r_hip_yaw)" in str(info.value) and "servo 12 (l_hip_pitch)" in str(info.value)
-
-
-def test_wrong_model_number_is_named():
-    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
-    bus.servo(5).set("model_number", 1060)
-    with pytest.raises(ServoFaultError, match=r"servo 5 \(r_el\): model number 1060.*expected "
-                                              r"1020 \(XM430-W350\)"):
-        DynamixelDriver(SMAP, bus).connect()
 
 
 def test_play_needs_torque_and_checks_shapes():

@@ -6,10 +6,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from topoik_robot.errors import TopoIKError
+from topoik_robot.servo import DynamixelDriver, ServoMap
 from topoik_robot.servo import packets as P
-from topoik_robot.servo.emulator import MockBus, SimClock
+from topoik_robot.servo.emulator import MockBus, MockBusError, SimClock
+from topoik_robot.servo.errors import ServoCommError, ServoError
 
 sdk = pytest.importorskip("dynamixel_sdk")
+SMAP = ServoMap.load()
 
 
 def make_bus(ids=(1, 2, 3), protocol=2.0, baudrate=2_000_000, model="XM430-W350"):
@@ -289,3 +293,33 @@ def test_protocol1_ax12a_ping_read_write_sync_write():
     bus.set_hardware_error(2, 0x04)
     assert ph.read1ByteTxRx(port, 2, 43)[2] & P.P1_ERR_OVERHEAT
     assert ph.ping(port, 7)[1] == sdk.COMM_RX_TIMEOUT
+
+
+def test_exclusive_port_and_typed_constructor_errors():
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+    a = DynamixelDriver(SMAP, bus)
+    a.connect()
+    with pytest.raises(ServoCommError, match="already open"):
+        DynamixelDriver(SMAP, bus).connect()
+    a.close()
+    for bad in (lambda: DynamixelDriver(SMAP, bus, retries=0),
+                lambda: MockBus(protocol=3.0), lambda: MockBus(latency_ms=-1),
+                lambda: bus.servo(99), lambda: bus.add_servo(1),
+                lambda: bus.add_servo(50, "XL-999"), lambda: bus.inject("melt:3@1")):
+        with pytest.raises(TopoIKError):
+            bad()
+    assert issubclass(MockBusError, ServoError)
+
+
+def test_mock_latency_delays_replies_in_simulated_time():
+    slow = MockBus.from_servo_map(SMAP)
+    fast = MockBus.from_servo_map(SMAP, latency_ms=0)
+    took = []
+    for bus in (slow, fast):
+        drv = DynamixelDriver(SMAP, bus)
+        drv.connect()
+        t = bus.now()
+        drv.read_ticks()
+        took.append(bus.now() - t)
+        drv.close()
+    assert 0.016 <= took[0] < 0.03 and took[0] - took[1] > 0.0159

@@ -1,4 +1,5 @@
-"""Fault injection: the driver retries a bounded number of times, names the servo, stops torque."""
+"""Faults on the emulated bus, across the layers: the driver retries a bounded number of
+times, names the servo, and applies the fault policy (hold the pose, or torque off)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from topoik_robot.servo import packets as P
 
 pytest.importorskip("dynamixel_sdk")
 SMAP = ServoMap.load()
+HANG = SMAP.angles_from_channels(np.zeros(20))  # arms hanging, legs straight
 
 
 def ramp(frames: int = 60) -> np.ndarray:
@@ -132,3 +134,86 @@ def test_persistent_corruption_is_bounded():
     assert info.value.servo_ids == (1,)
     assert drv.retry_count == 1  # two attempts, no more
 
+
+def test_tracking_error_holds_the_pose_then_torque_stays_on():
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+    frames = np.repeat(HANG[None], 60, axis=0)
+    frames[:, SMAP.index_of(13)] = np.linspace(0.0, -1.0, 60)  # r_knee bends
+    with pytest.raises(ServoFaultError, match=r"servo 13 \(r_knee\).*tracking error") as info:
+        with DynamixelDriver(SMAP, bus) as drv:
+            bus.block(13)
+            drv.play(frames, fps=30.0, approach_s=0.0)
+    assert not info.value.critical and drv.holding
+    assert all(s.torque for s in bus.servos)  # a standing robot does not collapse
+    held = bus.servo(1).goal
+    assert abs(held - bus.servo(1).present) <= 1
+
+
+def test_torque_off_policy_and_critical_faults_drop_torque():
+    smap = ServoMap.from_dict({**_op3_dict(), "faults": {"tracking": "torque_off"}},
+                              base_dir=SMAP.path.parent)
+    bus = MockBus.from_servo_map(smap, latency_ms=0)
+    frames = np.repeat(HANG[None], 60, axis=0)
+    frames[:, SMAP.index_of(13)] = np.linspace(0.0, -1.0, 60)
+    with pytest.raises(ServoFaultError, match="tracking error"):
+        with DynamixelDriver(smap, bus) as drv:
+            bus.block(13)
+            drv.play(frames, fps=30.0, approach_s=0.0)
+    assert not any(s.torque for s in bus.servos)
+    # overload (hardware error) is critical whatever the policy
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+    with pytest.raises(ServoFaultError, match="overload") as info:
+        with DynamixelDriver(SMAP, bus) as drv:
+            bus.set_hardware_error(7, 0x20)
+            drv.play(np.repeat(HANG[None], 30, axis=0), fps=30.0, approach_s=0.0)
+    assert info.value.critical and not any(s.torque for s in bus.servos)
+
+
+def _op3_dict() -> dict:
+    import tomllib
+
+    return tomllib.loads(SMAP.path.read_text())
+
+
+def test_persistent_crc_errors_are_reported_as_noise():
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+    drv = DynamixelDriver(SMAP, bus)
+    drv.connect()
+    bus.corrupt_replies(4, 100)
+    with pytest.raises(ServoCommError, match=r"servo 4 \(l_sho_roll\).*CRC.*wiring"):
+        drv.read_ticks()
+    drv.close()
+    bus.reconnect(6)
+    bus.disconnect(6)
+    drv = DynamixelDriver(SMAP, bus)
+    with pytest.raises(ServoCommError, match=r"no answer to ping.*servo 6"):
+        drv.connect()
+
+
+def test_unplugging_gives_one_error_and_tries_torque_off():
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+    with pytest.raises(ServoCommError, match="lost the servo port mock") as info:
+        with DynamixelDriver(SMAP, bus) as drv:
+            bus.unplug(at=bus.now() + 0.2)
+            drv.play(np.repeat(HANG[None], 30, axis=0), fps=30.0, approach_s=0.0)
+    assert "\n" not in str(info.value) and drv.port_lost
+    assert drv.unconfirmed_torque_off  # it tried, and says it could not confirm
+
+
+def test_a_late_reply_is_held_through_or_fatal_by_policy():
+    frames = np.repeat(HANG[None], 30, axis=0)
+    bus = MockBus.from_servo_map(SMAP, latency_ms=0)
+    with DynamixelDriver(SMAP, bus) as drv:
+        plan = drv.plan(frames, fps=30.0, approach_s=0.0)
+        bus.drop_replies(7, 1)  # one status packet lost: the sync read is retried
+        rep = drv.stream(plan)
+    assert rep.settled and rep.late_replies == 1  # policy "hold": the stream went on
+    smap = ServoMap.from_dict({**_op3_dict(), "faults": {"late_reply": "torque_off"}},
+                              base_dir=SMAP.path.parent)
+    bus = MockBus.from_servo_map(smap, latency_ms=0)
+    with pytest.raises(ServoCommError, match="late"):
+        with DynamixelDriver(smap, bus) as drv:
+            plan = drv.plan(frames, fps=30.0, approach_s=0.0)
+            bus.drop_replies(7, 1)
+            drv.stream(plan)
+    assert not any(s.torque for s in bus.servos)

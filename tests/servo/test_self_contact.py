@@ -5,11 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from topoik_robot import character  # noqa: E402
+from topoik_robot import Character, MotionDatabase
 from topoik_robot.servo import DynamixelDriver, MockBus, Retargeter, ServoHumanoid, ServoMap
 from topoik_robot.servo.self_contact import SelfContactResolver
-
-database = pytest.importorskip("topoik_robot.database")
 
 SMAP = ServoMap.load()
 ROBOT = ServoHumanoid()
@@ -17,9 +15,9 @@ ROBOT = ServoHumanoid()
 
 @pytest.fixture(scope="module")
 def retargeted():
-    ch = character.Character()
+    ch = Character()
     rt = Retargeter(ch)
-    poses = database.MotionDatabase.default("basic").poses[:60]
+    poses = MotionDatabase.default("basic").poses[:60]
     return np.array([rt.servo_angles(SMAP, p) for p in poses])
 
 
@@ -38,6 +36,7 @@ def test_database_postures_resolve_to_collision_free_robot_poses(retargeted):
 
 def test_resolved_postures_pass_the_drivers_plan_from_the_zero_pose(retargeted):
     """The check of everything streamed (approach from the present pose included)."""
+    pytest.importorskip("dynamixel_sdk")
     res = SelfContactResolver(SMAP).resolve_motion(retargeted[::6])
     bus = MockBus.from_servo_map(SMAP, latency_ms=0)
     drv = DynamixelDriver(SMAP, bus)

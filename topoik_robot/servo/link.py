@@ -44,21 +44,21 @@ def signed(raw: int, size: int) -> int:
     return raw - (1 << bits) if raw >= 1 << (bits - 1) else raw
 
 
+@dataclass
 class ServoLink:
-    """Bounded-retry transactions with the servos of ``servo_map`` over an open SDK port.
+    """Bounded-retry transactions with the servos of ``map`` over an open SDK port.
 
-    ``port`` and ``packet_handler`` are dynamixel-sdk objects (untyped, hence ``Any``),
-    ``sdk`` the ``dynamixel_sdk`` module (for its group classes).
+    ``port`` (a ``PortHandler``) and ``ph`` (a ``PacketHandler``) are dynamixel-sdk objects
+    (untyped, hence ``Any``), ``sdk`` the ``dynamixel_sdk`` module (for its group classes);
+    ``retries`` is the number of attempts per transaction.
     """
 
-    def __init__(self, servo_map: ServoMap, port: Any, packet_handler: Any, sdk: Any,
-                 retries: int, counters: LinkCounters) -> None:
-        self.map = servo_map
-        self.port = port
-        self.ph = packet_handler
-        self.sdk = sdk
-        self.retries = retries
-        self.counters = counters
+    map: ServoMap
+    port: Any
+    ph: Any
+    sdk: Any
+    retries: int
+    counters: LinkCounters
 
     def label(self, sid: int) -> str:
         return self.map.label_of(sid)

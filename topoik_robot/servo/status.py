@@ -16,10 +16,6 @@ from .errors import ServoFaultError
 from .link import P1_HARDWARE_BITS, ServoLink
 from .sync import read_role_all
 
-#: What a stream's status cycles read, one item per cycle in turn (Protocol 2.0).
-STATUS_ITEMS = ("hardware_error", "torque", "temperature")
-
-
 @dataclass(frozen=True)
 class ServoStatus:
     """Health of one servo."""
@@ -37,6 +33,10 @@ class ServoStatus:
         err = "ok" if self.ok else describe_hardware_error(self.hardware_error)
         temp = "?" if self.temperature is None else f"{self.temperature} C"
         return f"servo {self.id} ({self.joint}): {err}, {temp}"
+
+
+#: What a stream's status cycles read, one item per cycle in turn (Protocol 2.0).
+STATUS_ITEMS = ("hardware_error", "torque", "temperature")
 
 
 def read_status(link: ServoLink) -> list[ServoStatus]:
