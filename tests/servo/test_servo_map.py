@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from topoik_robot._resources import data_path
+from topoik_robot.errors import ServoError
 from topoik_robot.servo import AX_12A, XM430_W350, ServoMap
 from topoik_robot.servo.pose_map import CHANNELS
 
@@ -92,3 +93,12 @@ def test_map_roundtrip_copy_is_independent():
     a = load(copy.deepcopy(data))
     data["servo"][0]["sign"] = -1
     assert load(data).by_id(1).sign == -1 and a.by_id(1).sign == 1
+
+
+def test_labels_and_required_roles():
+    m = ServoMap.load()
+    assert m.label_of(13) == "servo 13 (r_knee)" and m.label_of(99) == "servo 99"
+    assert AX_12A.role("operating_mode") is None  # an optional role: absent
+    with pytest.raises(ServoError, match="AX-12A has no control-table item for 'operating_mode'"):
+        AX_12A.role_item("operating_mode")
+    assert XM430_W350.role_item("goal").address == 116

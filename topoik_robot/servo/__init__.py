@@ -6,6 +6,16 @@ self-contact on the servo model), ``PoseGuard`` (:mod:`.guard`: the one check of
 streamed pose), ``DynamixelDriver`` (dynamixel-sdk based; imported lazily, needs the
 ``servo`` extra) and ``MockBus`` (:mod:`.emulator`: a Protocol 1.0/2.0 bus emulator under
 the real SDK, for tests and dry runs).
+
+Where things live:
+
+* the map: :mod:`.servo_map` (the mapping), :mod:`.servo_spec` (one servo),
+  :mod:`.map_schema` (the TOML checks), :mod:`.robotis_offsets` (calibration import),
+  :mod:`.control_table` (servo models);
+* the robot: :mod:`.pose_map`, :mod:`.robot_model`, :mod:`.self_contact`, :mod:`.guard`;
+* the bus, bottom up: :mod:`.packets`, :mod:`.port`, :mod:`.link`, :mod:`.sync`,
+  :mod:`.status`, :mod:`.configure`, :mod:`.trajectory`, :mod:`.playback`, :mod:`.driver`,
+  and :mod:`.scan` (no map needed).
 """
 
 from __future__ import annotations

@@ -16,6 +16,7 @@ from .errors import ServoFaultError
 from .link import P1_HARDWARE_BITS, ServoLink
 from .sync import read_role_all
 
+
 @dataclass(frozen=True)
 class ServoStatus:
     """Health of one servo."""

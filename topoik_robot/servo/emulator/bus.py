@@ -1,35 +1,21 @@
 """The emulated Dynamixel bus: wire, USB latency, power board, fault injection.
 
-The emulator sits *under* the real dynamixel-sdk: :class:`MockSerial` offers the part of the
-``serial.Serial`` interface that the SDK's ``PortHandler`` uses (``write``, non-blocking
-``read``, ``in_waiting``, ``reset_input_buffer``, ``close``, ``baudrate``, ``is_open``), and
-:meth:`MockBus.port_handler` returns a real ``PortHandler`` subclass whose ``openPort``
-installs it. The SDK therefore builds and parses every packet; the emulator parses the
-instruction bytes itself (CRC-16 / checksum checked), updates per-ID control-table memory
-and answers with status packets like a servo would:
+:class:`MockBus` holds the servos (:mod:`.servo`), parses the instruction bytes the SDK
+writes (CRC-16 / checksum checked, :mod:`..packets`), hands each packet to the protocol's
+dispatch table (:mod:`.protocol2`, :mod:`.protocol1`) and queues the status packets for
+the host, like a wire would:
 
-* Protocol 2.0 (XM430-W350): PING (model number + firmware), READ, WRITE, REG_WRITE,
-  ACTION, REBOOT, FACTORY_RESET, SYNC_READ (one status per ID in the requested order),
-  SYNC_WRITE, BULK_READ, BULK_WRITE; broadcast rules (no status for broadcast writes;
-  every servo answers a broadcast PING in ID order); Status Return Level.
-* Protocol 1.0 (AX-12A): PING, READ, WRITE, REG_WRITE, ACTION, RESET, SYNC_WRITE.
-* Errors: CRC (checksum), data range, data length, access (EEPROM written with torque on,
-  read-only items), data limit (goal outside the position limits), instruction; hardware
-  alerts (bit 7 of ERR; the error bits for Protocol 1.0).
-* Present Position moves toward Goal Position at the profile velocity (or the velocity
-  limit when it is 0) in *simulated time*: the bus reads an injectable clock. With the
-  default :class:`SimClock` nothing depends on wall time. Bytes on the wire advance the
-  clock by their transmission time, the servos' return delay is honoured, and every empty
-  read by the SDK advances it by ``poll_dt``, so an SDK timeout on a silent servo costs
-  simulated milliseconds, not real ones.
-* An unknown (or disconnected) ID stays silent.
-
+* Time is the bus clock: a :class:`SimClock` by default, so nothing depends on wall time.
+  Bytes on the wire advance it by their transmission time, the servos' return delay is
+  honoured, and every empty read by the SDK advances it by ``poll_dt``, so an SDK timeout
+  on a silent servo costs simulated milliseconds, not real ones.
 * USB latency: a status packet reaches the host ``latency_ms`` after the servo sent it
   (default 16 ms, the FTDI latency timer's default, which the SDK also assumes), as on a
   real USB adapter; tests may pass ``latency_ms=0``.
 * A power board (``[power]`` of a servo map, the OP3's OpenCR): the servos stay silent
   until the host writes the power value to it.
-* One host at a time: opening the port twice fails, like an exclusively opened device.
+* An unknown (or disconnected) ID stays silent; one host at a time: opening the port
+  twice fails, like an exclusively opened device.
 
 Fault injection: :meth:`MockBus.drop_replies`, :meth:`MockBus.corrupt_replies`,
 :meth:`MockBus.corrupt_instructions`, :meth:`MockBus.set_hardware_error`,
