@@ -12,9 +12,8 @@ from hypothesis import strategies as st
 
 from topoik_robot.rotations import rot_x, rot_y, rot_z
 from topoik_robot.servo import ServoHumanoid, ServoMap
+from topoik_robot.servo.channels import CHANNEL_INDEX, CHANNELS
 from topoik_robot.servo.pose_map import (
-    CHANNEL_INDEX,
-    CHANNELS,
     Retargeter,
     arm_directions,
     solve_arm,

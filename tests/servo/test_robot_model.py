@@ -13,7 +13,7 @@ import pytest
 from topoik_robot import audit
 from topoik_robot._resources import data_path
 from topoik_robot.servo import ServoHumanoid, ServoMap
-from topoik_robot.servo.pose_map import CHANNELS
+from topoik_robot.servo.channels import CHANNELS
 
 SMAP = ServoMap.load()
 ROBOT = ServoHumanoid()

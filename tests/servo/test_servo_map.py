@@ -12,7 +12,7 @@ import pytest
 from topoik_robot._resources import data_path
 from topoik_robot.errors import ServoError
 from topoik_robot.servo import AX_12A, XM430_W350, ServoMap
-from topoik_robot.servo.pose_map import CHANNELS
+from topoik_robot.servo.channels import CHANNELS
 
 OP3_IDS = {1: "r_sho_pitch", 2: "l_sho_pitch", 3: "r_sho_roll", 4: "l_sho_roll", 5: "r_el",
            6: "l_el", 7: "r_hip_yaw", 8: "l_hip_yaw", 9: "r_hip_roll", 10: "l_hip_roll",

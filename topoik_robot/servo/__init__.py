@@ -12,7 +12,7 @@ Where things live:
 * the map: :mod:`.servo_map` (the mapping), :mod:`.servo_spec` (one servo),
   :mod:`.map_schema` (the TOML checks), :mod:`.robotis_offsets` (calibration import),
   :mod:`.control_table` (servo models);
-* the robot: :mod:`.pose_map`, :mod:`.robot_model`, :mod:`.self_contact`, :mod:`.guard`;
+* the robot: :mod:`.channels`, :mod:`.pose_map`, :mod:`.robot_model`, :mod:`.self_contact`, :mod:`.guard`;
 * the bus, bottom up: :mod:`.packets`, :mod:`.port`, :mod:`.link`, :mod:`.sync`,
   :mod:`.status`, :mod:`.configure`, :mod:`.trajectory`, :mod:`.playback`, :mod:`.driver`,
   and :mod:`.scan` (no map needed).
@@ -20,10 +20,11 @@ Where things live:
 
 from __future__ import annotations
 
+from .channels import CHANNELS
 from .control_table import AX_12A, SERVO_MODELS, XM430_W350, ServoModel
 from .emulator import MockBus, MockServo, SimClock
 from .errors import ServoCommError, ServoDependencyError, ServoFaultError, ServoMapError
-from .pose_map import CHANNELS, Retargeter
+from .pose_map import Retargeter
 from .robot_model import ServoHumanoid
 from .servo_map import ServoMap
 from .servo_spec import ServoSpec

@@ -17,9 +17,9 @@ from typing import TypedDict
 
 from .._resources import data_path
 from ..errors import ModelError
+from .channels import CHANNEL_INDEX, CHANNELS
 from .control_table import SERVO_MODELS
 from .errors import ServoMapError
-from .pose_map import CHANNEL_INDEX, CHANNELS
 from .servo_spec import (
     DEFAULT_APPROACH_S,
     DEFAULT_SETTLE_ERROR,

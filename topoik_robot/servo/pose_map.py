@@ -13,23 +13,7 @@ model's ``qpos0`` with the root at identity orientation (facing +x, +y left, z u
 rest pose every canonical frame is the world frame, so "forward", "left" and "up" of a bone
 mean what they mean for the whole body at rest.
 
-*Channels* (radians; positive means the same anatomical motion on both sides):
-
-=====================  ===========================================================
-``?shoulder.pitch``    flexion: upper arm swings forward (0 = hanging down)
-``?shoulder.roll``     abduction: upper arm swings sideways away from the body
-``?elbow.flex``        angle between upper arm and forearm (0 = straight)
-``?hip.yaw``           external rotation of the thigh (toes out)
-``?hip.roll``          abduction of the thigh
-``?hip.pitch``         flexion: thigh forward (0 = vertical)
-``?knee.flex``         knee flexion (shin backward, 0 = straight)
-``?ankle.pitch``       dorsiflexion (toes up)
-``?ankle.roll``        eversion (sole turned outward)
-``head.pan``           head turned to the left
-``head.tilt``          head tilted up
-=====================  ===========================================================
-
-``?`` is ``r`` or ``l``. The chains solved are those of an OP3-class robot: shoulder
+The channels (:mod:`.channels`) are solved for the chains of an OP3-class robot: shoulder
 pitch then roll (outer to inner) with the upper arm hanging at zero; hip yaw, roll, pitch,
 then knee (about the hip-pitch axis), ankle pitch then roll; head pan then tilt. Arm
 directions are in the thorax frame, leg directions in the pelvis frame, the foot in the
@@ -42,30 +26,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from ..errors import ModelError, PoseError
 from ..rotations import rot_x, rot_y
-
-if TYPE_CHECKING:  # servo_map imports the channels from here
-    from .servo_map import ServoMap
-
-SIDES = ("r", "l")
-
-ARM_CHANNELS = ("shoulder.pitch", "shoulder.roll", "elbow.flex")
-LEG_CHANNELS = ("hip.yaw", "hip.roll", "hip.pitch", "knee.flex", "ankle.pitch", "ankle.roll")
-HEAD_CHANNELS = ("head.pan", "head.tilt")
-
-#: Every retarget channel, in the column order of :meth:`Retargeter.channels`.
-CHANNELS: tuple[str, ...] = (
-    tuple(f"{s}{c}" for s in SIDES for c in ARM_CHANNELS)
-    + tuple(f"{s}{c}" for s in SIDES for c in LEG_CHANNELS)
-    + HEAD_CHANNELS
-)
-CHANNEL_INDEX = {c: i for i, c in enumerate(CHANNELS)}
+from .channels import CHANNEL_INDEX, CHANNELS, SIDES
+from .servo_map import ServoMap
 
 #: Bodies of the source humanoid used by the retargeting (CMU ASF bone names).
 DEFAULT_BODIES: dict[str, str] = {

@@ -57,9 +57,9 @@ import numpy as np
 
 from .._resources import data_path
 from .._validate import read_text
+from .channels import CHANNEL_INDEX, CHANNELS
 from .errors import ServoMapError
 from .map_schema import parse_map
-from .pose_map import CHANNEL_INDEX, CHANNELS
 from .servo_spec import (
     DEFAULT_APPROACH_S,
     DEFAULT_SETTLE_ERROR,
