@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> object:
     # driver.py only touches dynamixel_sdk inside methods, but keep it lazy anyway
     if name == "DynamixelDriver":
         from .driver import DynamixelDriver

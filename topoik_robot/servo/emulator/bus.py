@@ -31,10 +31,12 @@ import random
 import re
 import time
 from collections.abc import Callable, Mapping
+from typing import Any
 
 from .. import packets as P
 from ..control_table import SERVO_MODELS, ServoModel
 from ..errors import MockBusError
+from ..servo_map import ServoMap
 from . import protocol1, protocol2
 from .clock import SimClock
 from .request import Request
@@ -104,13 +106,13 @@ class MockBus:
         return s
 
     @classmethod
-    def from_servo_map(cls, servo_map, clock: Callable[[], float] | None = None,
-                       present: Mapping[int, int] | None = None, **kwargs) -> MockBus:
+    def from_servo_map(cls, servo_map: ServoMap, clock: Callable[[], float] | None = None,
+                       present: Mapping[int, int] | None = None, **kwargs: Any) -> MockBus:
         """A bus holding exactly the servos of a :class:`ServoMap`, at their centre ticks."""
         bus = cls(protocol=servo_map.protocol, baudrate=servo_map.baudrate, clock=clock, **kwargs)
         for s in servo_map.servos:
             bus.add_servo(s.id, s.model, present=(present or {}).get(s.id))
-        step = getattr(servo_map, "power", None)
+        step = servo_map.power
         if step is not None:
             bus.power = (step.id, step.address, step.value)
         return bus
@@ -168,7 +170,8 @@ class MockBus:
         self._later.clear()
         return self.serial
 
-    def port_handler(self, port_name: str = "mock", latency_timer_ms: float | None = None):
+    def port_handler(self, port_name: str = "mock",
+                     latency_timer_ms: float | None = None) -> Any:
         """A real dynamixel-sdk ``PortHandler`` whose ``openPort`` plugs into this bus."""
         return mock_port_handler_class()(self, port_name, latency_timer_ms)
 

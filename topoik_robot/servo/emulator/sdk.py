@@ -37,7 +37,7 @@ class MockSerial:
         if self.bus.unplugged:
             raise OSError(errno.EIO, "Input/output error (the adapter was unplugged)")
 
-    def write(self, data) -> int:
+    def write(self, data: bytes | bytearray) -> int:
         self._check()
         raw = bytes(data)
         self.bus.host_write(raw, self.baudrate)

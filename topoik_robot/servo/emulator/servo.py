@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .. import packets as P
-from ..control_table import ServoModel, baud_code, baud_of
+from ..control_table import Item, ServoModel, baud_code, baud_of
 
 BLOCKED_OVERLOAD_S = 1.0  # a blocked servo pushing this long...
 BLOCKED_OVERLOAD_TICKS = 100  # ...this far from its goal (~9 deg) raises its overload error
@@ -55,7 +55,7 @@ class MockServo:
         self._t: float | None = None
 
     # ------------------------------------------------------------------ memory
-    def _item(self, name: str):
+    def _item(self, name: str) -> Item:
         return self.model.item(name)
 
     def get(self, name: str) -> int:
