@@ -1,35 +1,21 @@
 """The emulated Dynamixel bus: wire, USB latency, power board, fault injection.
 
-The emulator sits *under* the real dynamixel-sdk: :class:`MockSerial` offers the part of the
-``serial.Serial`` interface that the SDK's ``PortHandler`` uses (``write``, non-blocking
-``read``, ``in_waiting``, ``reset_input_buffer``, ``close``, ``baudrate``, ``is_open``), and
-:meth:`MockBus.port_handler` returns a real ``PortHandler`` subclass whose ``openPort``
-installs it. The SDK therefore builds and parses every packet; the emulator parses the
-instruction bytes itself (CRC-16 / checksum checked), updates per-ID control-table memory
-and answers with status packets like a servo would:
+:class:`MockBus` holds the servos (:mod:`.servo`), parses the instruction bytes the SDK
+writes (CRC-16 / checksum checked, :mod:`..packets`), hands each packet to the protocol's
+dispatch table (:mod:`.protocol2`, :mod:`.protocol1`) and queues the status packets for
+the host, like a wire would:
 
-* Protocol 2.0 (XM430-W350): PING (model number + firmware), READ, WRITE, REG_WRITE,
-  ACTION, REBOOT, FACTORY_RESET, SYNC_READ (one status per ID in the requested order),
-  SYNC_WRITE, BULK_READ, BULK_WRITE; broadcast rules (no status for broadcast writes;
-  every servo answers a broadcast PING in ID order); Status Return Level.
-* Protocol 1.0 (AX-12A): PING, READ, WRITE, REG_WRITE, ACTION, RESET, SYNC_WRITE.
-* Errors: CRC (checksum), data range, data length, access (EEPROM written with torque on,
-  read-only items), data limit (goal outside the position limits), instruction; hardware
-  alerts (bit 7 of ERR; the error bits for Protocol 1.0).
-* Present Position moves toward Goal Position at the profile velocity (or the velocity
-  limit when it is 0) in *simulated time*: the bus reads an injectable clock. With the
-  default :class:`SimClock` nothing depends on wall time. Bytes on the wire advance the
-  clock by their transmission time, the servos' return delay is honoured, and every empty
-  read by the SDK advances it by ``poll_dt``, so an SDK timeout on a silent servo costs
-  simulated milliseconds, not real ones.
-* An unknown (or disconnected) ID stays silent.
-
+* Time is the bus clock: a :class:`SimClock` by default, so nothing depends on wall time.
+  Bytes on the wire advance it by their transmission time, the servos' return delay is
+  honoured, and every empty read by the SDK advances it by ``poll_dt``, so an SDK timeout
+  on a silent servo costs simulated milliseconds, not real ones.
 * USB latency: a status packet reaches the host ``latency_ms`` after the servo sent it
   (default 16 ms, the FTDI latency timer's default, which the SDK also assumes), as on a
   real USB adapter; tests may pass ``latency_ms=0``.
 * A power board (``[power]`` of a servo map, the OP3's OpenCR): the servos stay silent
   until the host writes the power value to it.
-* One host at a time: opening the port twice fails, like an exclusively opened device.
+* An unknown (or disconnected) ID stays silent; one host at a time: opening the port
+  twice fails, like an exclusively opened device.
 
 Fault injection: :meth:`MockBus.drop_replies`, :meth:`MockBus.corrupt_replies`,
 :meth:`MockBus.corrupt_instructions`, :meth:`MockBus.set_hardware_error`,
@@ -43,11 +29,14 @@ from __future__ import annotations
 import errno
 import random
 import re
+import time
 from collections.abc import Callable, Mapping
+from typing import Any
 
 from .. import packets as P
 from ..control_table import SERVO_MODELS, ServoModel
 from ..errors import MockBusError
+from ..servo_map import ServoMap
 from . import protocol1, protocol2
 from .clock import SimClock
 from .request import Request
@@ -117,13 +106,13 @@ class MockBus:
         return s
 
     @classmethod
-    def from_servo_map(cls, servo_map, clock: Callable[[], float] | None = None,
-                       present: Mapping[int, int] | None = None, **kwargs) -> MockBus:
+    def from_servo_map(cls, servo_map: ServoMap, clock: Callable[[], float] | None = None,
+                       present: Mapping[int, int] | None = None, **kwargs: Any) -> MockBus:
         """A bus holding exactly the servos of a :class:`ServoMap`, at their centre ticks."""
         bus = cls(protocol=servo_map.protocol, baudrate=servo_map.baudrate, clock=clock, **kwargs)
         for s in servo_map.servos:
             bus.add_servo(s.id, s.model, present=(present or {}).get(s.id))
-        step = getattr(servo_map, "power", None)
+        step = servo_map.power
         if step is not None:
             bus.power = (step.id, step.address, step.value)
         return bus
@@ -162,6 +151,13 @@ class MockBus:
     def simulated(self) -> bool:
         return hasattr(self.clock, "advance")
 
+    def sleep(self, dt: float) -> None:
+        """Wait ``dt`` seconds on the bus clock: simulated time jumps, wall time sleeps."""
+        if self.simulated:
+            self._advance(dt)
+        else:
+            time.sleep(dt)
+
     # ------------------------------------------------------------------ SDK glue
     def open_serial(self, port: str = "mock", baudrate: int | None = None) -> MockSerial:
         if self.serial is not None and self.serial.is_open:
@@ -174,7 +170,8 @@ class MockBus:
         self._later.clear()
         return self.serial
 
-    def port_handler(self, port_name: str = "mock", latency_timer_ms: float | None = None):
+    def port_handler(self, port_name: str = "mock",
+                     latency_timer_ms: float | None = None) -> Any:
         """A real dynamixel-sdk ``PortHandler`` whose ``openPort`` plugs into this bus."""
         return mock_port_handler_class()(self, port_name, latency_timer_ms)
 
@@ -213,9 +210,9 @@ class MockBus:
         self.tx_log.append(bytes(data))
         if self._corrupt_instructions and len(data) > 3:
             self._corrupt_instructions -= 1
-            data = bytearray(data)
-            data[-3] ^= 0x5A  # last parameter byte: the servo's CRC check fails
-            data = bytes(data)
+            damaged = bytearray(data)
+            damaged[-3] ^= 0x5A  # last parameter byte: the servo's CRC check fails
+            data = bytes(damaged)
         if self.wire_time:
             self._advance(len(data) * 10.0 / baudrate)
         header = P.HEADER2 if self.protocol == 2.0 else P.HEADER1
@@ -252,18 +249,17 @@ class MockBus:
                                              self._rng.random() < self.crc_rate):
             if self._corrupt.get(sid, 0) > 0:
                 self._corrupt[sid] -= 1
-            packet = bytearray(packet)
-            packet[-1] ^= 0xFF  # breaks the CRC / checksum
-            packet = bytes(packet)
+            damaged = bytearray(packet)
+            damaged[-1] ^= 0xFF  # breaks the CRC / checksum
+            packet = bytes(damaged)
         if self.wire_time and self.serial is not None:
             self._advance(servo.get("return_delay_time") * 2e-6
                           + len(packet) * 10.0 / self.serial.baudrate)
         self._send_raw(packet)
 
     # ------------------------------------------------------------------ dispatch
-    def _dispatch_power_board(self, pkt: P.Packet) -> None:
-        """The power board (Protocol 2.0): PING, READ and WRITE of its memory."""
-        bid = self.power[0]
+    def _dispatch_power_board(self, pkt: P.Packet, bid: int) -> None:
+        """The power board ``bid`` (Protocol 2.0): PING, READ and WRITE of its memory."""
         if not pkt.crc_ok:
             return
         prm = pkt.params
@@ -286,7 +282,7 @@ class MockBus:
 
     def _dispatch(self, pkt: P.Packet, baudrate: float) -> None:
         if self.power is not None and pkt.id == self.power[0] and self.protocol == 2.0:
-            self._dispatch_power_board(pkt)
+            self._dispatch_power_board(pkt, self.power[0])
             return
         listeners = self._listeners(baudrate)
         if pkt.id == P.BROADCAST_ID:
@@ -406,7 +402,7 @@ class MockBus:
         kind, sid, value = self.parse_fault(spec)
         if kind == "crc":
             self.crc_rate = value
-        elif kind == "unplug":
+        elif sid is None:  # unplug, the one timed fault without a servo id
             self.unplug(at=offset + value)
         else:
             (self.reboot_servo if kind == "reboot" else self.block)(sid, at=offset + value)
