@@ -2,7 +2,8 @@
 
 Only work that is slow and repeated with the same inputs is cached: loading a shipped
 database (seconds), generating a keyframe library, a GLI plan (its index tables), an
-MJCF's joint ranges, a character's retargeting layout. Every cache is made here, so all of
+MJCF's joint ranges, a character's retargeting layout, and the Dynamixel SDK's port classes
+(built on first use, as the SDK is optional). Every cache is made here, so all of
 them are listed in one registry and :func:`clear_caches` empties them all (tests use it, and
 so can a user who edits a model file while a process runs).
 

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from functools import lru_cache
 from pathlib import Path
 from typing import TypedDict
 
+from .._cache import memoize
 from .._resources import data_path
 from ..errors import ModelError
 from .channels import CHANNEL_INDEX, CHANNELS
@@ -58,7 +58,7 @@ class MapSettings(TypedDict):
     settle_error: float
 
 
-@lru_cache(maxsize=16)
+@memoize(16)
 def _mjcf_joint_ranges(path: str) -> dict[str, tuple[float, float] | None]:
     """Joint name -> (lo, hi) radians of an MJCF, None for an unlimited joint."""
     import mujoco

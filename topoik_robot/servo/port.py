@@ -9,12 +9,12 @@ packet timeouts can follow a shortened USB latency timer instead of the SDK's fi
 
 from __future__ import annotations
 
-import functools
 import os
 import time
 from collections.abc import Callable
 from typing import Any, Protocol, TypeGuard
 
+from .._cache import memoize
 from .errors import ServoCommError, require_sdk
 
 SDK_LATENCY_MS = 16.0  # dynamixel_sdk port_handler.LATENCY_TIMER, the FTDI default
@@ -77,7 +77,7 @@ def bus_latency_ms(port: object, latency_timer_ms: float | None) -> float:
     return float(latency_timer_ms if latency_timer_ms is not None else SDK_LATENCY_MS)
 
 
-@functools.cache
+@memoize(1)
 def latency_timer_handler_class() -> type:
     """The SDK's ``PortHandler`` with a pluggable serial device and latency timer.
 
@@ -123,7 +123,7 @@ def latency_timer_handler_class() -> type:
     return LatencyTimerPortHandler
 
 
-@functools.cache
+@memoize(1)
 def _exclusive_handler_class() -> type:
     class ExclusivePortHandler(latency_timer_handler_class()):  # type: ignore[misc]  # built at run time
         """The SDK's handler, opening the device exclusively (no second program on the bus)."""

@@ -10,9 +10,9 @@ packet timeouts run in simulated time.
 from __future__ import annotations
 
 import errno
-import functools
 from typing import TYPE_CHECKING
 
+from ..._cache import memoize
 from ..port import latency_timer_handler_class
 
 if TYPE_CHECKING:
@@ -67,7 +67,7 @@ class MockSerial:
         self.is_open = True
 
 
-@functools.cache
+@memoize(1)
 def mock_port_handler_class() -> type:
     """The ``PortHandler`` subclass for a :class:`MockBus` (built lazily: needs the SDK)."""
 
