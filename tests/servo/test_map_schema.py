@@ -1,5 +1,5 @@
-"""The servo map's TOML schema: every problem is a ServoMapError naming the file, the
-servo (by position, id and joint) and the key."""
+"""The servo map's TOML schema: every problem is a ServoMapError naming the file, the line,
+the key (``servo[4].min``) and, for a servo, its id and joint."""
 
 from __future__ import annotations
 
@@ -35,90 +35,89 @@ def bad(mutate, *needles):
 def test_duplicate_id_names_both_servos():
     def m(d):
         d["servo"][4]["id"] = 3
-    bad(m, "servo #5", "r_el", "duplicate id 3", "servo #3")
+    bad(m, "key 'servo[4].id'", "id 3 (r_el)", "duplicate id 3", "already used by servo[2]")
 
 
 def test_unknown_joint():
     def m(d):
         d["servo"][0]["joint"] = "r_shoulder_twist"
-    bad(m, "servo #1", "id 1", "unknown joint 'r_shoulder_twist'")
+    bad(m, "key 'servo[0].joint'", "id 1", "unknown joint 'r_shoulder_twist'")
 
 
 def test_unknown_humanoid_joint_in_feeds():
     def m(d):
         d["servo"][6]["feeds"] = ["rfemur_rx", "rthigh_rq"]
-    bad(m, "servo #7", "r_hip_yaw", "unknown humanoid joint", "rthigh_rq")
+    bad(m, "key 'servo[6].feeds'", "r_hip_yaw", "unknown humanoid joint", "rthigh_rq")
 
 
 def test_inverted_limits():
     def m(d):
         d["servo"][12]["min"], d["servo"][12]["max"] = 1.0, -1.0
-    bad(m, "id 13", "r_knee", "min (1.0) must be less than max (-1.0)")
+    bad(m, "key 'servo[12].min'", "id 13 (r_knee)", "min (1.0) must be less than max (-1.0)")
 
 
 def test_limits_beyond_the_servo_range():
     def m(d):
         d["servo"][2]["max"] = 4.0
-    bad(m, "id 3", "exceed the XM430-W350 position range")
+    bad(m, "key 'servo[2].max'", "id 3", "exceed the XM430-W350 position range")
 
 
 def test_unknown_keys():
     def m(d):
         d["servo"][1]["velocty_limit"] = 3.0
-    bad(m, "id 2", "l_sho_pitch", "unknown key(s) 'velocty_limit'")
+    bad(m, "key 'servo[1].velocty_limit'", "id 2 (l_sho_pitch)", "unknown key; known keys")
 
     def r(d):
         d["robot"]["baud"] = 57600
-    bad(r, "[robot]", "unknown key(s) 'baud'")
+    bad(r, "key 'robot.baud'", "unknown key; known keys: approach_s, baudrate")
 
     def t(d):
         d["servos"] = []
-    bad(t, "unknown top-level key(s) 'servos'")
+    bad(t, "key 'servos'", "unknown key; known keys: faults, power, robot, servo")
 
 
 @pytest.mark.parametrize("key,value,needle", [
-    ("velocity_limit", -1.0, "velocity_limit must be in"),
-    ("velocity_limit", 1000.0, "velocity_limit must be in"),
-    ("velocity_limit", "fast", "velocity_limit must be a number"),
-    ("min", float("nan"), "min must be finite"),
-    ("max", float("inf"), "max must be finite"),
-    ("sign", 2, "sign must be 1 or -1"),
-    ("sign", True, "sign must be a number"),
+    ("velocity_limit", -1.0, "must be in (0, "),
+    ("velocity_limit", 1000.0, "must be in (0, "),
+    ("velocity_limit", "fast", "must be a number, got 'fast'"),
+    ("min", float("nan"), "must be finite"),
+    ("max", float("inf"), "must be finite"),
+    ("sign", 2, "must be 1 or -1"),
+    ("sign", True, "must be a number"),
     ("offset", 10.0, "more than a turn"),
-    ("id", 1.5, "id must be an integer"),
-    ("id", 300, "id must be in 0..252"),
+    ("id", 1.5, "must be an integer"),
+    ("id", 300, "must be in 0..252"),
     ("model", "XL-320", "unknown servo model"),
     ("source", "rshoulder.twist", "unknown source"),
-    ("feeds", "rhumerus_rx", "feeds must be a list"),
-    ("feeds", [], "feeds must name"),
+    ("feeds", "rhumerus_rx", "must be a list"),
+    ("feeds", [], "must name"),
 ])
 def test_bad_numbers_and_values_name_the_servo(key, value, needle):
     def m(d):
         d["servo"][9][key] = value
-    msg = bad(m, needle)
-    assert "servo #10" in msg
+    bad(m, f"key 'servo[9].{key}'", needle)
 
 
 def test_missing_keys_and_robot_errors():
     def m(d):
         del d["servo"][0]["max"]
-    bad(m, "servo #1", "missing key(s) max")
+    bad(m, "key 'servo[0].max'", "missing")
 
     def p(d):
         d["robot"]["protocol"] = 1.0
-    bad(p, "XM430-W350 speaks protocol 2.0")
+    bad(p, "key 'servo[0].model'", "XM430-W350 speaks protocol 2.0")
 
     def b(d):
         d["robot"]["baudrate"] = 12345
-    bad(b, "baudrate 12345")
+    bad(b, "key 'robot.baudrate'", "12345 is not one the Dynamixel SDK supports")
 
     def r(d):
         d["robot"]["rate_hz"] = 0
-    bad(r, "rate_hz")
+    bad(r, "key 'robot.rate_hz'", "must be in (0, 1000]")
 
     def n(d):
         d["servo"] = []
-    bad(n, "no servos")
+    bad(n, "key 'servo'", "no servos")
 
 
 def test_toml_syntax_error_names_the_file(tmp_path):
@@ -133,4 +132,18 @@ def test_toml_syntax_error_names_the_file(tmp_path):
 def test_duplicate_joint():
     def m(d):
         d["servo"][1]["joint"] = "r_sho_pitch"
-    bad(m, "servo #2", "'r_sho_pitch' is already driven by servo #1")
+    bad(m, "key 'servo[1].joint'", "'r_sho_pitch' is already driven by servo[0]")
+
+
+def test_errors_from_a_file_name_its_line(tmp_path):
+    """A map read from a file names the line of the offending key: the 10th servo's."""
+    lines = data_path("hardware", "op3.toml").read_text().splitlines()
+    at = [n for n, t in enumerate(lines) if t.startswith("velocity_limit =")][9]
+    lines[at] = lines[at].replace("= ", "= -", 1)
+    p = tmp_path / "op3.toml"
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ServoMapError) as info:
+        ServoMap.load(p)
+    msg = str(info.value)
+    assert msg.startswith(f"{p}:{at + 1}: key 'servo[9].velocity_limit': id 10 ("), msg
+    assert "must be in (0, " in msg

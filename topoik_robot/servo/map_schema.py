@@ -1,10 +1,11 @@
-"""The servo map's TOML schema: every key checked, every problem named by file and servo.
+"""The servo map's TOML schema: every key checked, every problem named by file, line and key.
 
 :func:`parse_map` validates the parsed TOML (nested dicts and lists) and returns the
 servos and the ``[robot]`` settings; :class:`~.servo_map.ServoMap` is built from them.
 Besides types and ranges it checks the map against what it names: servo models and the
 protocol they speak, joints of the robot MJCF and their ranges, humanoid joints in
-``feeds``, and retarget channels. Every problem is a :class:`ServoMapError`.
+``feeds``, and retarget channels. Every problem is a :class:`ServoMapError` in the style
+of :mod:`topoik_robot._toml`; a servo's errors also give its id and joint.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import TypedDict
 
 from .._cache import memoize
 from .._resources import data_path
+from .._toml import TomlChecker
 from ..errors import ModelError
 from .channels import CHANNEL_INDEX, CHANNELS
 from .control_table import SERVO_MODELS
@@ -87,72 +89,74 @@ def default_source_joints() -> frozenset[str] | None:
 
 def parse_map(data: object, *, where: str = "<servo map>", base_dir: Path | None = None,
               source_joints: Iterable[str] | None = None,
-              robot_joints: Iterable[str] | None = None
+              robot_joints: Iterable[str] | None = None, text: str = ""
               ) -> tuple[list[ServoSpec], MapSettings]:
-    """Validate a parsed map; ``where`` names it in errors, ``base_dir`` resolves its model.
+    """Validate a parsed map; ``where`` names it in errors, ``base_dir`` resolves its model,
+    ``text`` (the file's text) lets errors name the line.
 
     ``source_joints`` are the humanoid's joint names the ``feeds`` must come from (default:
     the packaged humanoid's); ``robot_joints`` the robot's
     (default: those of the MJCF named by ``[robot] model``).
     """
+    chk = TomlChecker(text, where, ServoMapError)
     if not isinstance(data, Mapping):
         raise ServoMapError(f"{where}: a servo map must be a table")
-    unknown = set(data) - {"robot", "servo", "power", "faults"}
-    if unknown:
-        raise ServoMapError(f"{where}: unknown top-level key(s) {_names(unknown)}; "
-                            "expected [robot], [[servo]], [power] and [faults]")
-    robot = data.get("robot", {})
-    if not isinstance(robot, Mapping):
-        raise ServoMapError(f"{where}: [robot] must be a table")
-    bad = set(robot) - _ROBOT_KEYS
-    if bad:
-        raise ServoMapError(f"{where}: [robot]: unknown key(s) {_names(bad)}; "
-                            f"known: {_names(_ROBOT_KEYS)}")
-    rw = f"{where}: [robot]"
+    chk.known_keys(data, ("robot", "servo", "power", "faults"))
+    robot = chk.table(data.get("robot", {}), "robot")
+    chk.known_keys(robot, _ROBOT_KEYS, "robot.", "robot")
+
+    def number(key: str, default: float | None = None, *, integer: bool = False) -> float:
+        return chk.number(robot.get(key, default), f"robot.{key}", integer=integer,
+                          section="robot")
+
+    def fail(key: str, problem: str) -> ServoMapError:
+        return chk.fail(f"robot.{key}", problem, "robot")
+
     name = robot.get("name", "robot")
     if not isinstance(name, str):
-        raise ServoMapError(f"{rw}: name must be a string")
-    protocol = _number(robot.get("protocol", 2.0), "protocol", rw)
+        raise fail("name", "must be a string")
+    protocol = float(number("protocol", 2.0))
     if protocol not in (1.0, 2.0):
-        raise ServoMapError(f"{rw}: protocol must be 1.0 or 2.0, got {protocol}")
-    baudrate = _integer(robot.get("baudrate", 1_000_000), "baudrate", rw)
+        raise fail("protocol", f"must be 1.0 or 2.0, got {protocol}")
+    baudrate = int(number("baudrate", 1_000_000, integer=True))
     if baudrate not in SUPPORTED_BAUDRATES:
-        raise ServoMapError(f"{rw}: baudrate {baudrate} is not one the Dynamixel SDK "
-                            f"supports ({', '.join(map(str, SUPPORTED_BAUDRATES))})")
-    rate_hz = _number(robot.get("rate_hz", 50.0), "rate_hz", rw)
+        raise fail("baudrate", f"{baudrate} is not one the Dynamixel SDK supports "
+                   f"({', '.join(map(str, SUPPORTED_BAUDRATES))})")
+    rate_hz = float(number("rate_hz", 50.0))
     if not 0.0 < rate_hz <= 1000.0:
-        raise ServoMapError(f"{rw}: rate_hz must be in (0, 1000], got {rate_hz}")
-    temp = _number(robot.get("temperature_limit", 70.0), "temperature_limit", rw)
+        raise fail("rate_hz", f"must be in (0, 1000], got {rate_hz}")
+    temp = float(number("temperature_limit", 70.0))
     if not 0.0 < temp <= 100.0:
-        raise ServoMapError(f"{rw}: temperature_limit must be in (0, 100] degC, got {temp}")
+        raise fail("temperature_limit", f"must be in (0, 100] degC, got {temp}")
     return_delay: int | None = None
     if "return_delay_us" in robot:
-        return_delay = _integer(robot["return_delay_us"], "return_delay_us", rw)
+        return_delay = int(number("return_delay_us", integer=True))
         if not 0 <= return_delay <= 508 or return_delay % 2:
-            raise ServoMapError(f"{rw}: return_delay_us must be an even number of "
-                                f"microseconds in 0..508, got {return_delay}")
-    tracking = _number(robot.get("tracking_error", DEFAULT_TRACKING_ERROR),
-                       "tracking_error", rw)
+            raise fail("return_delay_us", "must be an even number of microseconds in "
+                       f"0..508, got {return_delay}")
+    tracking = float(number("tracking_error", DEFAULT_TRACKING_ERROR))
     if not 0.0 < tracking <= math.pi:
-        raise ServoMapError(f"{rw}: tracking_error must be in (0, pi] rad, got {tracking}")
-    approach = _number(robot.get("approach_s", DEFAULT_APPROACH_S), "approach_s", rw)
+        raise fail("tracking_error", f"must be in (0, pi] rad, got {tracking}")
+    approach = float(number("approach_s", DEFAULT_APPROACH_S))
     if not 0.0 <= approach <= 60.0:
-        raise ServoMapError(f"{rw}: approach_s must be in [0, 60] s, got {approach}")
-    settle = _number(robot.get("settle_error", DEFAULT_SETTLE_ERROR), "settle_error", rw)
+        raise fail("approach_s", f"must be in [0, 60] s, got {approach}")
+    settle = float(number("settle_error", DEFAULT_SETTLE_ERROR))
     if not 0.0 < settle <= 0.5:
-        raise ServoMapError(f"{rw}: settle_error must be in (0, 0.5] rad, got {settle}")
-    power = _parse_power(data.get("power"), where, protocol)
-    faults = _parse_faults(data.get("faults"), where)
+        raise fail("settle_error", f"must be in (0, 0.5] rad, got {settle}")
+    power = _parse_power(chk, data.get("power"), protocol)
+    faults = _parse_faults(chk, data.get("faults"))
     model_path = None
     if "model" in robot:
         if not isinstance(robot["model"], str):
-            raise ServoMapError(f"{rw}: model must be a path string")
-        model_path = _resolve_model(robot["model"], base_dir, rw)
+            raise fail("model", "must be a path string")
+        model_path = _resolve_model(robot["model"], base_dir)
+        if model_path is None:
+            raise fail("model", f"robot model file not found: {robot['model']}")
     if robot_joints is None and model_path is not None:
         try:
             robot_joints = _mjcf_joint_names(str(model_path))
         except ModelError as exc:
-            raise ServoMapError(f"{rw}: {exc}") from exc
+            raise fail("model", str(exc)) from exc
     robot_set = frozenset(robot_joints) if robot_joints is not None else None
     ranges = _mjcf_joint_ranges(str(model_path)) if model_path is not None else {}
     if source_joints is None:
@@ -162,25 +166,26 @@ def parse_map(data: object, *, where: str = "<servo map>", base_dir: Path | None
 
     raw_servos = data.get("servo")
     if not isinstance(raw_servos, list) or not raw_servos:
-        raise ServoMapError(f"{where}: no servos: add [[servo]] tables")
+        raise chk.fail("servo", "no servos: add [[servo]] tables")
     specs: list[ServoSpec] = []
     seen_ids: dict[int, int] = {}
     seen_joints: dict[str, int] = {}
-    for i, raw in enumerate(raw_servos, start=1):
-        spec = _parse_servo(raw, i, where, protocol, robot_set, source_set, tracking)
+    for i, raw in enumerate(raw_servos):
+        spec = _parse_servo(chk, raw, i, protocol, robot_set, source_set, tracking)
+        who = f"id {spec.id} ({spec.joint})"
         if spec.id in seen_ids:
-            raise ServoMapError(f"{where}: servo #{i} ({spec.joint}): duplicate id {spec.id} "
-                                f"(already used by servo #{seen_ids[spec.id]})")
+            raise chk.fail(f"servo[{i}].id", f"{who}: duplicate id {spec.id} (already used by "
+                           f"servo[{seen_ids[spec.id]}])", "servo", i)
         if spec.joint in seen_joints:
-            raise ServoMapError(f"{where}: servo #{i} (id {spec.id}): joint {spec.joint!r} is "
-                                f"already driven by servo #{seen_joints[spec.joint]}")
+            raise chk.fail(f"servo[{i}].joint", f"{who}: joint {spec.joint!r} is already "
+                           f"driven by servo[{seen_joints[spec.joint]}]", "servo", i)
         seen_ids[spec.id] = i
         seen_joints[spec.joint] = i
         rng = ranges.get(spec.joint)
         if rng is not None and (spec.min < rng[0] - 1e-5 or spec.max > rng[1] + 1e-5):
-            raise ServoMapError(f"{where}: servo #{i} ({spec.joint}): limits "
-                                f"[{spec.min:.4f}, {spec.max:.4f}] rad exceed the robot "
-                                f"model's joint range [{rng[0]:.4f}, {rng[1]:.4f}]")
+            raise chk.fail(f"servo[{i}].min", f"{who}: limits [{spec.min:.4f}, "
+                           f"{spec.max:.4f}] rad exceed the robot model's joint range "
+                           f"[{rng[0]:.4f}, {rng[1]:.4f}]", "servo", i)
         specs.append(spec)
     return specs, MapSettings(name=name, protocol=protocol, baudrate=baudrate,
                               rate_hz=rate_hz, temperature_limit=temp,
@@ -189,26 +194,7 @@ def parse_map(data: object, *, where: str = "<servo map>", base_dir: Path | None
                               settle_error=settle)
 
 
-def _names(keys: Iterable[str]) -> str:
-    return ", ".join(repr(k) for k in sorted(keys))
-
-
-def _number(value: object, key: str, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ServoMapError(f"{where}: {key} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ServoMapError(f"{where}: {key} must be finite, got {value!r}")
-    return v
-
-
-def _integer(value: object, key: str, where: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ServoMapError(f"{where}: {key} must be an integer, got {value!r}")
-    return int(value)
-
-
-def _resolve_model(name: str, base_dir: Path | None, where: str) -> Path:
+def _resolve_model(name: str, base_dir: Path | None) -> Path | None:
     p = Path(name)
     candidates = [p] if p.is_absolute() else []
     if not p.is_absolute():
@@ -221,128 +207,139 @@ def _resolve_model(name: str, base_dir: Path | None, where: str) -> Path:
     for c in candidates:
         if c.is_file():
             return c.resolve()
-    raise ServoMapError(f"{where}: robot model file not found: {name}")
+    return None
 
 
-def _parse_power(raw: object, where: str, protocol: float) -> PowerStep | None:
+def _parse_power(chk: TomlChecker[ServoMapError], raw: object,
+                 protocol: float) -> PowerStep | None:
     if raw is None:
         return None
-    w = f"{where}: [power]"
-    if not isinstance(raw, Mapping):
-        raise ServoMapError(f"{w} must be a table")
-    bad = set(raw) - _POWER_KEYS
-    if bad:
-        raise ServoMapError(f"{w}: unknown key(s) {_names(bad)}; known: {_names(_POWER_KEYS)}")
-    missing = [k for k in ("id", "address", "value") if k not in raw]
-    if missing:
-        raise ServoMapError(f"{w}: missing key(s) {', '.join(missing)}")
-    pid = _integer(raw["id"], "id", w)
+    table = chk.table(raw, "power")
+    chk.known_keys(table, _POWER_KEYS, "power.", "power")
+    for key in ("id", "address", "value"):
+        if key not in table:
+            raise chk.fail(f"power.{key}", "missing", "power")
+
+    def integer(key: str) -> int:
+        return int(chk.number(table[key], f"power.{key}", integer=True, section="power"))
+
+    pid = integer("id")
     if not 0 <= pid <= (252 if protocol == 2.0 else 253):
-        raise ServoMapError(f"{w}: id {pid} is not a valid Dynamixel id")
-    address = _integer(raw["address"], "address", w)
-    value = _integer(raw["value"], "value", w)
-    if not 0 <= address <= 0xFFFF or not 0 <= value <= 0xFF:
-        raise ServoMapError(f"{w}: address must be in 0..65535 and value in 0..255")
-    wait = _number(raw.get("wait_s", 0.1), "wait_s", w)
+        raise chk.fail("power.id", f"{pid} is not a valid Dynamixel id", "power")
+    address, value = integer("address"), integer("value")
+    if not 0 <= address <= 0xFFFF:
+        raise chk.fail("power.address", f"must be in 0..65535, got {address}", "power")
+    if not 0 <= value <= 0xFF:
+        raise chk.fail("power.value", f"must be in 0..255, got {value}", "power")
+    wait = float(chk.number(table.get("wait_s", 0.1), "power.wait_s", section="power"))
     if not 0.0 <= wait <= 10.0:
-        raise ServoMapError(f"{w}: wait_s must be in [0, 10] s, got {wait}")
+        raise chk.fail("power.wait_s", f"must be in [0, 10] s, got {wait}", "power")
     return PowerStep(pid, address, value, wait)
 
 
-def _parse_faults(raw: object, where: str) -> dict[str, str]:
+def _parse_faults(chk: TomlChecker[ServoMapError], raw: object) -> dict[str, str]:
     if raw is None:
         return {}
-    w = f"{where}: [faults]"
-    if not isinstance(raw, Mapping):
-        raise ServoMapError(f"{w} must be a table")
-    bad = set(raw) - set(FAULT_KINDS)
-    if bad:
-        raise ServoMapError(f"{w}: unknown key(s) {_names(bad)}; known: {_names(FAULT_KINDS)}")
-    for k, v in raw.items():
+    table = chk.table(raw, "faults")
+    chk.known_keys(table, FAULT_KINDS, "faults.", "faults")
+    for k, v in table.items():
         if v not in FAULT_ACTIONS:
-            raise ServoMapError(f"{w}: {k} must be one of {', '.join(FAULT_ACTIONS)}, got {v!r}")
-    return dict(raw)
+            raise chk.fail(f"faults.{k}", f"must be one of {', '.join(FAULT_ACTIONS)}, "
+                           f"got {v!r}", "faults")
+    return dict(table)
 
 
-def _parse_servo(raw: object, i: int, where: str, protocol: float,
+def _parse_servo(chk: TomlChecker[ServoMapError], raw: object, i: int, protocol: float,
                  robot_joints: frozenset[str] | None,
                  source_joints: frozenset[str] | None,
                  tracking_default: float = DEFAULT_TRACKING_ERROR) -> ServoSpec:
+    """The ``i``-th ``[[servo]]`` table (from 0); errors name it by its key, id and joint."""
     if not isinstance(raw, Mapping):
-        raise ServoMapError(f"{where}: servo #{i} must be a table")
-    sid = raw.get("id")
-    joint = raw.get("joint")
-    label = f"servo #{i}"
+        raise chk.fail(f"servo[{i}]", "must be a table", "servo", i)
+    sid, joint = raw.get("id"), raw.get("joint")
+    who = ""  # "id 5 (r_el): ", what a servo person knows the servo by
     if isinstance(sid, int) and not isinstance(sid, bool):
-        label += f" (id {sid}"
-        label += f", {joint})" if isinstance(joint, str) else ")"
+        who = f"id {sid} ({joint}): " if isinstance(joint, str) else f"id {sid}: "
     elif isinstance(joint, str):
-        label += f" ({joint})"
-    w = f"{where}: {label}"
-    bad = set(raw) - _SERVO_KEYS
-    if bad:
-        raise ServoMapError(f"{w}: unknown key(s) {_names(bad)}; known: {_names(_SERVO_KEYS)}")
-    missing = [k for k in _REQUIRED_SERVO_KEYS if k not in raw]
-    if missing:
-        raise ServoMapError(f"{w}: missing key(s) {', '.join(missing)}")
-    sid = _integer(raw["id"], "id", w)
+        who = f"{joint}: "
+
+    def fail(key: str, problem: str) -> ServoMapError:
+        return chk.fail(f"servo[{i}].{key}", who + problem, "servo", i)
+
+    def number(key: str, default: float | None = None, *, integer: bool = False) -> float:
+        value = raw.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise fail(key, f"must be a number, got {value!r}")
+        if integer and not isinstance(value, int):
+            raise fail(key, f"must be an integer, got {value!r}")
+        if not math.isfinite(value):
+            raise fail(key, f"must be finite, got {value!r}")
+        return float(value)
+
+    for key in raw:
+        if key not in _SERVO_KEYS:
+            raise fail(key, f"unknown key; known keys: {', '.join(sorted(_SERVO_KEYS))}")
+    for key in _REQUIRED_SERVO_KEYS:
+        if key not in raw:
+            raise fail(key, "missing")
+    sid = int(number("id", integer=True))
     max_id = 252 if protocol == 2.0 else 253
     if not 0 <= sid <= max_id:
-        raise ServoMapError(f"{w}: id must be in 0..{max_id}, got {sid}")
+        raise fail("id", f"must be in 0..{max_id}, got {sid}")
     model_name = raw["model"]
     if not isinstance(model_name, str) or model_name not in SERVO_MODELS:
-        raise ServoMapError(f"{w}: unknown servo model {model_name!r}; known: "
-                            f"{', '.join(SERVO_MODELS)}")
+        raise fail("model", f"unknown servo model {model_name!r}; known: "
+                   f"{', '.join(SERVO_MODELS)}")
     model = SERVO_MODELS[model_name]
     if model.protocol != protocol:
-        raise ServoMapError(f"{w}: {model.name} speaks protocol {model.protocol}, "
-                            f"but the bus is protocol {protocol}")
+        raise fail("model", f"{model.name} speaks protocol {model.protocol}, but the bus is "
+                   f"protocol {protocol}")
     if not isinstance(joint, str) or not joint:
-        raise ServoMapError(f"{w}: joint must be a non-empty string, got {joint!r}")
+        raise fail("joint", f"must be a non-empty string, got {joint!r}")
     if robot_joints is not None and joint not in robot_joints:
-        raise ServoMapError(f"{w}: unknown joint {joint!r}: not a joint of the robot model")
+        raise fail("joint", f"unknown joint {joint!r}: not a joint of the robot model")
     source = raw["source"]
     if not isinstance(source, str) or (source not in CHANNEL_INDEX and source != FIXED_SOURCE):
-        raise ServoMapError(f"{w}: unknown source {source!r}; known: "
-                            f"{', '.join(CHANNELS)} or {FIXED_SOURCE!r}")
+        raise fail("source", f"unknown source {source!r}; known: {', '.join(CHANNELS)} or "
+                   f"{FIXED_SOURCE!r}")
     feeds = raw.get("feeds", [])
     if not isinstance(feeds, list) or not all(isinstance(f, str) and f for f in feeds):
-        raise ServoMapError(f"{w}: feeds must be a list of humanoid joint names")
+        raise fail("feeds", "must be a list of humanoid joint names")
     if source != FIXED_SOURCE and not feeds:
-        raise ServoMapError(f"{w}: feeds must name the humanoid joints that drive {source}")
+        raise fail("feeds", f"must name the humanoid joints that drive {source}")
     if len(set(feeds)) != len(feeds):
-        raise ServoMapError(f"{w}: feeds lists a joint twice")
+        raise fail("feeds", "lists a joint twice")
     if source_joints is not None:
         unknown = [f for f in feeds if f not in source_joints]
         if unknown:
-            raise ServoMapError(f"{w}: unknown humanoid joint(s) in feeds: {_names(unknown)}")
-    sign = _number(raw.get("sign", 1), "sign", w)
+            raise fail("feeds", f"unknown humanoid joint(s) {', '.join(map(repr, unknown))}")
+    sign = number("sign", 1)
     if sign not in (1.0, -1.0):
-        raise ServoMapError(f"{w}: sign must be 1 or -1, got {raw.get('sign')!r}")
-    offset = _number(raw.get("offset", 0.0), "offset", w)
+        raise fail("sign", f"must be 1 or -1, got {raw.get('sign')!r}")
+    offset = number("offset", 0.0)
     if abs(offset) > 2 * math.pi:
-        raise ServoMapError(f"{w}: offset {offset} rad is more than a turn")
-    lo = _number(raw["min"], "min", w)
-    hi = _number(raw["max"], "max", w)
+        raise fail("offset", f"{offset} rad is more than a turn")
+    lo, hi = number("min"), number("max")
     if not lo < hi:
-        raise ServoMapError(f"{w}: min ({lo}) must be less than max ({hi})")
+        raise fail("min", f"min ({lo}) must be less than max ({hi})")
     tol = 1e-6
     if lo < model.min_angle - tol or hi > model.max_angle + 1.0 / model.ticks_per_rad + tol:
-        raise ServoMapError(f"{w}: limits [{lo:.4f}, {hi:.4f}] rad exceed the {model.name} "
-                            f"position range [{model.min_angle:.4f}, {model.max_angle:.4f}]")
+        raise fail("min" if lo < model.min_angle - tol else "max",
+                   f"limits [{lo:.4f}, {hi:.4f}] rad exceed the {model.name} position range "
+                   f"[{model.min_angle:.4f}, {model.max_angle:.4f}]")
     if not lo - tol <= offset <= hi + tol and source == FIXED_SOURCE:
-        raise ServoMapError(f"{w}: fixed offset {offset} lies outside [min, max]")
-    vel = _number(raw["velocity_limit"], "velocity_limit", w)
+        raise fail("offset", f"fixed offset {offset} lies outside [min, max]")
+    vel = number("velocity_limit")
     if not 0.0 < vel <= model.max_velocity:
-        raise ServoMapError(f"{w}: velocity_limit must be in (0, {model.max_velocity:.2f}] rad/s "
-                            f"for {model.name}, got {vel}")
-    tracking = _number(raw.get("tracking_error", tracking_default), "tracking_error", w)
+        raise fail("velocity_limit", f"must be in (0, {model.max_velocity:.2f}] rad/s for "
+                   f"{model.name}, got {vel}")
+    tracking = number("tracking_error", tracking_default)
     if not 0.0 < tracking <= math.pi:
-        raise ServoMapError(f"{w}: tracking_error must be in (0, pi] rad, got {tracking}")
-    calibration = _number(raw.get("calibration", 0.0), "calibration", w)
+        raise fail("tracking_error", f"must be in (0, pi] rad, got {tracking}")
+    calibration = number("calibration", 0.0)
     if abs(calibration) > 0.5:
-        raise ServoMapError(f"{w}: calibration {calibration} rad is more than 0.5 rad: "
-                            f"that is an assembly error, not a calibration")
+        raise fail("calibration", f"{calibration} rad is more than 0.5 rad: that is an "
+                   "assembly error, not a calibration")
     return ServoSpec(id=sid, model=model, joint=joint, source=source, feeds=tuple(feeds),
                      sign=sign, offset=offset, min=lo, max=hi, velocity_limit=vel,
                      tracking_error=tracking, calibration=calibration)

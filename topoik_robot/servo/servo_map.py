@@ -48,7 +48,6 @@ this module is the validated map: lookups and the channel -> angle -> tick arith
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -56,7 +55,7 @@ from pathlib import Path
 import numpy as np
 
 from .._resources import data_path
-from .._validate import read_text
+from .._toml import read_toml
 from .channels import CHANNEL_INDEX, CHANNELS
 from .errors import ServoMapError
 from .map_schema import parse_map
@@ -114,22 +113,21 @@ class ServoMap:
         (default: those of the MJCF named by ``[robot] model``).
         """
         p = Path(path) if path is not None else data_path("hardware", "op3.toml")
-        text = read_text(p, ServoMapError, "servo map")
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ServoMapError(f"{p}: invalid TOML: {exc}") from exc
+        data, text = read_toml(p, ServoMapError, "servo map")
         return cls.from_dict(data, where=str(p), base_dir=p.parent,
-                             source_joints=source_joints, robot_joints=robot_joints, path=p)
+                             source_joints=source_joints, robot_joints=robot_joints, path=p,
+                             text=text)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, object], *, where: str = "<servo map>",
                   base_dir: Path | None = None, source_joints: Iterable[str] | None = None,
-                  robot_joints: Iterable[str] | None = None, path: Path | None = None
-                  ) -> ServoMap:
-        """Validate a parsed map (the TOML structure as nested dicts and lists)."""
+                  robot_joints: Iterable[str] | None = None, path: Path | None = None,
+                  text: str = "") -> ServoMap:
+        """Validate a parsed map (the TOML structure as nested dicts and lists; ``text``,
+        the file's text, lets errors name the line)."""
         specs, settings = parse_map(data, where=where, base_dir=base_dir,
-                                    source_joints=source_joints, robot_joints=robot_joints)
+                                    source_joints=source_joints, robot_joints=robot_joints,
+                                    text=text)
         return cls(specs, path=path, **settings)
 
     # ------------------------------------------------------------------ access
