@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 
 from ..character import Character
+from ..kinematics import points_of
 from ..rotations import axis_angle_matrix, axis_angle_product
 from ..scenes import scene_path
 from .conventions import Bone, bone_layout
@@ -170,7 +171,7 @@ class PoseIK:
         err = np.inf
         for _ in range(iterations):
             d = c.kinematics(q)
-            pts = np.concatenate([d.xpos[1:], d.site_xpos])[idx]
+            pts = points_of(d)[idx]
             e = (tgt - pts).reshape(-1)
             err = float(np.max(np.linalg.norm((tgt - pts), axis=1), initial=0.0))
             if clearance is not None:
