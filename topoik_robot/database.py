@@ -1,5 +1,9 @@
 """The motion database (paper section 4): postures, their GLI vectors, provenance.
 
+One module on purpose: :class:`MotionDatabase` and the ways to build one (poses, mocap
+files, the shipped defaults) and to select from it; its file format is
+:mod:`topoik_robot.database_file`.
+
 Each record: a posture (humanoid qpos), its body GLI vector (10 values, every pair of the 5
 body curves) and, for an object scene, the character-object GLI vector (5 x n object
 curves). In a scene without object curves (``"basic"``) postures are normalized by default

@@ -1,7 +1,9 @@
-"""``topoik servo play`` and ``topoik servo scan``: argparse wiring for the main CLI.
+"""``topoik servo play|read|reboot|scan``: the servo commands of the main CLI.
 
 The main CLI calls :func:`add_subcommands` with its sub-parsers; every leaf parser sets
-``func`` to a callable taking the parsed arguments and returning an exit code.
+``func`` to a callable taking the parsed arguments and returning an exit code. One module on
+purpose: the four commands share their port, map and confirmation handling, and each is a
+thin layer over :mod:`topoik_robot.servo`.
 """
 
 from __future__ import annotations

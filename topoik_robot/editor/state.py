@@ -1,5 +1,8 @@
 """Interactive posture editor: the logic, without a window (paper sections 1 and 7).
 
+One module on purpose: :class:`PostureEditor` is one state machine (handles, pins, undo,
+method, recording), driven alike by the viewer and by scripts.
+
 An animator drags a few end-effector *handles*; every frame the solver takes one step
 toward the pinned handles' positions, the new posture is audited for penetrations and the
 colliding bodies turn red. :class:`PostureEditor` holds all of that state and is driven by
