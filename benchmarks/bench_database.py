@@ -1,6 +1,6 @@
 """Database build speed: FK (Character.points_batch) and GLI (BodyCurves.gli_vector).
 
-Run:  python benchmarks/bench_database.py [N]
+Run:  python benchmarks/bench_database.py [--poses N]
 Prints postures per second for each stage on one core; target >= 20,000 /s for FK + GLI.
 Then the contact-resolving import of all of ``asfamc/`` (targets: >= 2,000 frames/s with
 resolution, >= 99.5 % free of self-penetration > 1 cm, median displacement <= 1.5 cm).
@@ -9,7 +9,7 @@ Uses real CMU poses when ../shared/data/cmu is present, else random in-range pos
 
 from __future__ import annotations
 
-import sys
+import argparse
 import time
 
 import numpy as np
@@ -46,7 +46,10 @@ def best(fn, repeat: int = 3) -> float:
 
 
 def main() -> None:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 20000
+    parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    parser.add_argument("--poses", type=int, default=20000, metavar="N",
+                        help="postures for the FK and GLI timing (default 20000)")
+    n = parser.parse_args().poses
     ch = Character()
     body = BodyCurves(ch)
     q, kind = poses(ch, n)
