@@ -75,3 +75,12 @@ def test_nearest_axis_angle_recovers_a_rotation_about_the_axis():
     err = lambda a: np.linalg.norm(R.axis_angle_matrix(axis, a) - noisy, axis=(1, 2))  # noqa: E731
     for d in (-1e-3, 1e-3):
         assert np.all(err(best) <= err(best + d))
+
+
+def test_skew_basis_gives_cross_products():
+    from topoik_robot.rotations import SKEW_BASIS
+
+    rng = np.random.default_rng(3)
+    a, p = rng.normal(size=3), rng.normal(size=3)
+    k = (SKEW_BASIS @ a).reshape(3, 3)  # k[e, c]
+    np.testing.assert_allclose(p @ k, np.cross(a, p), atol=1e-15)

@@ -15,14 +15,7 @@ import mujoco
 import numpy as np
 
 from .errors import ModelError
-
-#: The skew (cross-product) matrix as a linear map of the axis: rows (e, c), columns d,
-#: ``_SKEW[3 e + c, d] = epsilon_{c d e}``, so ``(a x p)[c] = sum_e p[e] (_SKEW @ a)[3 e + c]``.
-_SKEW = np.zeros((9, 3))
-for _c, _d, _e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _SKEW[3 * _e + _c, _d] = 1.0
-    _SKEW[3 * _d + _c, _e] = -1.0
-del _c, _d, _e
+from .rotations import SKEW_BASIS
 
 
 def points_of(data: mujoco.MjData) -> np.ndarray:
@@ -97,7 +90,7 @@ class Kinematics:
         """
         axes, anchors = self._axes()
         nv = self.nv
-        skew = (_SKEW @ axes.T).reshape(3, 3, nv)  # skew[e, c, j] = ([a_j]x)[c, e]
+        skew = (SKEW_BASIS @ axes.T).reshape(3, 3, nv)  # skew[e, c, j] = ([a_j]x)[c, e]
         ao = np.einsum("ecj,je->cj", skew, anchors)  # (a_j x o_j)[c]
         jac = (points @ skew.reshape(3, -1)).reshape(-1, 3, nv)
         jac -= ao

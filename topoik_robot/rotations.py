@@ -16,6 +16,16 @@ from scipy.spatial.transform import Rotation
 CMU_TO_MUJOCO = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 
+#: The skew (cross-product) matrix as a linear map of the axis: rows (e, c), columns d,
+#: ``SKEW_BASIS[3 e + c, d] = epsilon_{c d e}``, so
+#: ``(a x p)[c] = sum_e p[e] (SKEW_BASIS @ a)[3 e + c]`` (all axes' matrices in one product).
+SKEW_BASIS = np.zeros((9, 3))
+for _c, _d, _e in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    SKEW_BASIS[3 * _e + _c, _d] = 1.0
+    SKEW_BASIS[3 * _d + _c, _e] = -1.0
+del _c, _d, _e
+
+
 # ----------------------------------------------------------------------------- angles
 def wrap_degrees(a: np.ndarray) -> np.ndarray:
     """Wrap angles (degrees, any shape) into (-180, 180]."""
