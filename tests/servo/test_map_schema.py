@@ -62,18 +62,33 @@ def test_limits_beyond_the_servo_range():
     bad(m, "key 'servo[2].max'", "id 3", "exceed the XM430-W350 position range")
 
 
-def test_unknown_keys():
-    def m(d):
-        d["servo"][1]["velocty_limit"] = 3.0
-    bad(m, "key 'servo[1].velocty_limit'", "id 2 (l_sho_pitch)", "unknown key; known keys")
+def _set(data: dict, path: tuple, value: object) -> None:
+    """``data[path[0]][path[1]]... = value``; the value ``DELETE`` removes the key."""
+    for key in path[:-1]:
+        data = data[key]
+    if value is DELETE:
+        del data[path[-1]]
+    else:
+        data[path[-1]] = value
 
-    def r(d):
-        d["robot"]["baud"] = 57600
-    bad(r, "key 'robot.baud'", "unknown key; known keys: approach_s, baudrate")
 
-    def t(d):
-        d["servos"] = []
-    bad(t, "key 'servos'", "unknown key; known keys: faults, power, robot, servo")
+DELETE = object()
+
+
+@pytest.mark.parametrize("path,value,needles", [
+    (("servo", 1, "velocty_limit"), 3.0,
+     ("key 'servo[1].velocty_limit'", "id 2 (l_sho_pitch)", "unknown key; known keys")),
+    (("robot", "baud"), 57600, ("key 'robot.baud'", "unknown key; known keys: approach_s, baudrate")),
+    (("servos",), [], ("key 'servos'", "unknown key; known keys: faults, power, robot, servo")),
+    (("servo", 0, "max"), DELETE, ("key 'servo[0].max'", "missing")),
+    (("robot", "protocol"), 1.0, ("key 'servo[0].model'", "XM430-W350 speaks protocol 2.0")),
+    (("robot", "baudrate"), 12345,
+     ("key 'robot.baudrate'", "12345 is not one the Dynamixel SDK supports")),
+    (("robot", "rate_hz"), 0, ("key 'robot.rate_hz'", "must be in (0, 1000]")),
+    (("servo",), [], ("key 'servo'", "no servos")),
+])
+def test_unknown_missing_and_robot_keys(path, value, needles):
+    bad(lambda d: _set(d, path, value), *needles)
 
 
 @pytest.mark.parametrize("key,value,needle", [
@@ -96,28 +111,6 @@ def test_bad_numbers_and_values_name_the_servo(key, value, needle):
     def m(d):
         d["servo"][9][key] = value
     bad(m, f"key 'servo[9].{key}'", needle)
-
-
-def test_missing_keys_and_robot_errors():
-    def m(d):
-        del d["servo"][0]["max"]
-    bad(m, "key 'servo[0].max'", "missing")
-
-    def p(d):
-        d["robot"]["protocol"] = 1.0
-    bad(p, "key 'servo[0].model'", "XM430-W350 speaks protocol 2.0")
-
-    def b(d):
-        d["robot"]["baudrate"] = 12345
-    bad(b, "key 'robot.baudrate'", "12345 is not one the Dynamixel SDK supports")
-
-    def r(d):
-        d["robot"]["rate_hz"] = 0
-    bad(r, "key 'robot.rate_hz'", "must be in (0, 1000]")
-
-    def n(d):
-        d["servo"] = []
-    bad(n, "key 'servo'", "no servos")
 
 
 def test_toml_syntax_error_names_the_file(tmp_path):
