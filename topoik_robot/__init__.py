@@ -10,7 +10,10 @@ import sys as _sys
 
 if not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")) \
         and _sys.platform.startswith("linux"):
-    # Headless: offscreen rendering needs EGL; mujoco reads this when it is first imported.
+    # Headless: offscreen rendering needs EGL. mujoco fixes its GL backend when it is first
+    # imported, so this default has to come before that import, not at the first render;
+    # it is the package's one import-time choice besides the BLAS threads, and a user's
+    # own MUJOCO_GL wins.
     _os.environ.setdefault("MUJOCO_GL", "egl")
 
 if "numpy" not in _sys.modules:
