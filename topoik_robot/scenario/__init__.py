@@ -44,7 +44,6 @@ from .run import (
     target_paths,
 )
 from .spec import (
-    DATABASES,
     DEFAULT_TOLERANCE,
     Drag,
     Scenario,
@@ -55,7 +54,7 @@ from .spec import (
     scenarios_dir,
 )
 
-__all__ = ["DATABASES", "DEFAULT_TOLERANCE", "Drag", "METHODS",
+__all__ = ["DEFAULT_TOLERANCE", "Drag", "METHODS",
            "METHOD_GROUPS", "MethodRun", "Scenario", "ScenarioRun", "audit_motion", "build_report",
            "frames_csv", "key_frames",
            "list_scenarios", "load_database", "load_scenario", "make_solver", "method_names",

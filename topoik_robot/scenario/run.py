@@ -21,14 +21,15 @@ from .._toml import TomlChecker
 from ..audit import ContactAudit, MotionAudit
 from ..character import Character
 from ..errors import ScenarioError
-from .spec import DATABASES, DEFAULT_TOLERANCE, Scenario
+from ..scenes import SCENES
+from .spec import DEFAULT_TOLERANCE, Scenario
 
 
 def load_database(scenario: Scenario):
     """The scenario's MotionDatabase (embedded default or .npz), checked against the scene."""
     from ..database import MotionDatabase
 
-    if scenario.database in DATABASES:
+    if scenario.database in SCENES:
         db = MotionDatabase.default(scenario.database)  # read once per process
     else:
         db = MotionDatabase.load(scenario.database)

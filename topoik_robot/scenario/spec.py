@@ -54,7 +54,6 @@ from ..character import Character
 from ..errors import ScenarioError
 from ..scenes import SCENES
 
-DATABASES = SCENES  # each scene has its default database
 DEFAULT_TOLERANCE = 0.01
 
 _TOP_KEYS = {"name", "description", "scene", "database", "frames", "fps", "tolerance", "hold",
@@ -197,13 +196,13 @@ def parse_scenario(text: str, path: str | Path = "<scenario>",
     database = req("database")
     if not isinstance(database, str) or not database:
         raise chk.fail("database", f"must be a string, got {database!r}")
-    if database not in DATABASES:
+    if database not in SCENES:  # each scene has its shipped default database
         db_path = Path(database)
         if not db_path.is_absolute():
             db_path = Path(str(path)).parent / db_path
         if db_path.suffix != ".npz" or not db_path.is_file():
             raise chk.fail("database", f"unknown database {database!r}: neither an embedded "
-                           f"default ({', '.join(DATABASES)}) nor an existing .npz file")
+                           f"default ({', '.join(SCENES)}) nor an existing .npz file")
         database = str(db_path)
     frames = int(chk.number(req("frames"), "frames", lo=2, integer=True))
     fps = float(chk.number(doc.get("fps", 30.0), "fps", lo=0, strict_lo=True))
