@@ -62,7 +62,6 @@ SPLITS = {
           + ["13_30", "93_05", "64_01", "07_05"],
           ["13_29", "19_15", "143_35", "135_06", "02_07"]),
 }
-METHODS = ("topology", "kinematic", "topology-paper", "kinematic-paper")
 SOLVER_OPTIONS: dict = {}
 
 
@@ -184,7 +183,7 @@ def summarize(rows: list[dict]) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300, help="frames per held-out clip (30 fps)")
-    parser.add_argument("--methods", default=",".join(METHODS) + ",mink")
+    parser.add_argument("--methods", default=",".join(SOLVERS) + ",mink")
     parser.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "tracking.json"))
     parser.add_argument("--split", choices=sorted(SPLITS), default="a",
                         help="which database / held-out split (default a)")

@@ -16,10 +16,10 @@ from topoik_robot.scenario import (
 
 
 def test_methods_come_from_solvers():
-    from topoik_robot import scenario
+    from topoik_robot.scenario import method_names
     from topoik_robot.solver import SOLVERS
 
-    assert scenario.METHODS == tuple(SOLVERS) == resolve_methods("all")
+    assert method_names() == tuple(SOLVERS) == resolve_methods("all")
     assert resolve_methods("both") == ("topology", "kinematic")
     assert resolve_methods("kinematic,topology,kinematic") == ("kinematic", "topology")
     with pytest.raises(SolverError, match="moon"):

@@ -11,8 +11,8 @@ Three parts, data flowing one way:
 - :mod:`.report`: statistics (:func:`build_report`), frames.csv, pictures, tables
   (:func:`summary_table`, :func:`table2`), :func:`write_outputs` and :func:`run_and_write`.
 
-``METHODS`` is read from :data:`topoik_robot.solver.SOLVERS` on first use, so importing
-this package does not import the solver.
+The method names are :data:`topoik_robot.solver.SOLVERS`' (:func:`method_names`), read on
+first use, so importing this package does not import the solver.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ from .spec import (
     scenarios_dir,
 )
 
-__all__ = ["DEFAULT_TOLERANCE", "Drag", "METHODS",
+__all__ = ["DEFAULT_TOLERANCE", "Drag",
            "METHOD_GROUPS", "MethodRun", "Scenario", "ScenarioRun", "audit_motion", "build_report",
            "frames_csv", "key_frames",
            "list_scenarios", "load_database", "load_scenario", "make_solver", "method_names",
@@ -63,9 +63,3 @@ __all__ = ["DEFAULT_TOLERANCE", "Drag", "METHODS",
            "scenarios_dir", "start_pose", "start_record", "summary_table", "table2",
            "target_paths", "write_outputs"]
 
-
-def __getattr__(name: str):
-    # METHODS reads SOLVERS on first use: importing this package does not import the solver.
-    if name == "METHODS":
-        return method_names()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
