@@ -39,7 +39,7 @@ def test_penetrating_bodies_are_red_where_they_are(setup):
     rep = audit.check(q)
     red = render.colliding_bodies(rep)
     assert {"lfemur", "rfemur"} <= red  # the thighs pass through each other
-    img = rdr.render(q, render.METHOD_COLOURS["kinematic"], red)
+    img = rdr.render(q, render.method_style("kinematic").colour, red)
     seg = rdr.render(q, segmentation=True)
     mask = render.red_mask(img)
     geoms = np.flatnonzero(rdr.geom_mask(red))
@@ -54,7 +54,7 @@ def test_clean_pose_has_no_red(setup):
     q = ch.standing_pose()
     rep = audit.check(q)
     assert rep.ok
-    img = rdr.render(q, render.METHOD_COLOURS["topology"], render.colliding_bodies(rep),
+    img = rdr.render(q, render.method_style("topology").colour, render.colliding_bodies(rep),
                      targets=[ch.site_position(q, "rhand")])
     assert render.red_mask(img).sum() == 0
     assert img.std() > 10  # not a blank picture
@@ -121,3 +121,18 @@ def test_label_names_the_depth_and_the_path_is_drawn(setup):
     plain = rdr.render(q)
     drawn = rdr.render(q, paths=[path])
     assert np.abs(drawn.astype(int) - plain).sum(axis=2).astype(bool).sum() > 100
+
+
+def test_every_method_has_one_style():
+    """Pictures, plots and Table 2 read one style per method of SOLVERS."""
+    from topoik_robot.scenario import table2
+    from topoik_robot.solver import SOLVERS
+
+    assert set(render.METHOD_STYLES) == set(SOLVERS)
+    shorts = [render.method_style(m).short for m in SOLVERS]
+    assert len(set(shorts)) == len(shorts)
+    report = {"scenario": "s", "db_size": 3, "frames": 2,
+              "methods": {m: {"frame_time_median_ms": 1.0} for m in SOLVERS}}
+    table = table2([report])
+    assert all(s in table for s in shorts)
+    assert render.method_style("new-method").label == "new-method"

@@ -27,19 +27,41 @@ from ._atomic import atomic_write
 from .audit import AuditReport, ContactAudit
 from .errors import RenderError
 
-#: Colours (RGBA, 0-1) as in the paper's figures.
-METHOD_COLOURS: dict[str, tuple[float, float, float, float]] = {
-    "topology": (0.56, 0.36, 0.78, 1.0),  # purple: ours
-    "kinematic": (0.93, 0.78, 0.18, 1.0),  # yellow: CH05
-    "topology-paper": (0.72, 0.58, 0.88, 1.0),  # lighter: the paper's method, no contacts
-    "kinematic-paper": (0.96, 0.87, 0.50, 1.0),
+RGBA = tuple[float, float, float, float]  # colour, each 0-1
+
+
+@dataclass(frozen=True)
+class MethodStyle:
+    """How pictures, plots and tables show a method (colours as in the paper's figures)."""
+
+    colour: RGBA  # the character in pictures
+    label: str  # pictures and plot legends
+    short: str  # the rows of Table 2
+    line: RGBA | None = None  # plot line, when the picture colour reads badly on white
+
+
+#: Every method of :data:`topoik_robot.solver.SOLVERS`, keyed by its name.
+METHOD_STYLES: dict[str, MethodStyle] = {
+    "topology": MethodStyle((0.56, 0.36, 0.78, 1.0), "topology-aware + contacts (ours)", "ours"),
+    "kinematic": MethodStyle((0.93, 0.78, 0.18, 1.0), "CH05 + contacts", "CH05+contacts",
+                             line=(0.85, 0.62, 0.0, 1.0)),
+    # lighter: the published methods, without contacts
+    "topology-paper": MethodStyle((0.72, 0.58, 0.88, 1.0), "topology-aware, as published",
+                                  "ours (paper)"),
+    "kinematic-paper": MethodStyle((0.96, 0.87, 0.50, 1.0), "CH05, as published",
+                                   "CH05 (paper)"),
 }
+
+
+def method_style(method: str) -> MethodStyle:
+    """The style of ``method``; a method without one is grey and labelled by its name."""
+    return METHOD_STYLES.get(method, MethodStyle((0.5, 0.5, 0.5, 1.0), method, method))
+
+
 COLLISION_RGBA = (0.95, 0.05, 0.05, 1.0)
 TARGET_RGBA = (0.1, 0.85, 0.2, 0.85)
 PATH_RGBA = (0.1, 0.7, 0.2, 0.9)
 PATH_RADIUS = 0.006  # m: the drawn target path
-METHOD_LABELS = {"topology": "topology-aware + contacts (ours)", "kinematic": "CH05 + contacts",
-                 "topology-paper": "topology-aware, as published", "kinematic-paper": "CH05, as published"}
 
 
 @dataclass
@@ -177,7 +199,7 @@ class SceneRenderer:
                 out[k] = self._body_names[m.geom_bodyid[g]] in it.bodies
         return out
 
-    def render(self, pose: np.ndarray, colour: Sequence[float] = METHOD_COLOURS["topology"],
+    def render(self, pose: np.ndarray, colour: Sequence[float] = METHOD_STYLES["topology"].colour,
                red_bodies: Iterable[str] = (),
                targets: Iterable[Sequence[float] | np.ndarray] = (),
                segmentation: bool = False, paths: Iterable[np.ndarray] = ()) -> np.ndarray:
@@ -330,7 +352,7 @@ def render_comparison(renderer: SceneRenderer, poses: Mapping[str, np.ndarray],
     for method, pose in poses.items():
         rep = reports.get(method)
         red = colliding_bodies(rep) if rep is not None else set()
-        colour = METHOD_COLOURS.get(method, (0.6, 0.6, 0.6, 1.0))
+        colour = method_style(method).colour
         images.append(renderer.render(pose, colour, red, target_points, paths=path_points))
         labels.append(caption + method_label(method, rep))
     return side_by_side(images, labels)
@@ -341,7 +363,7 @@ def method_label(method: str, report: AuditReport | None = None) -> str:
     ("CH05, as published, max penetration 53 mm")."""
     depth = (f", max penetration {1000 * report.max_depth:.0f} mm"
              if report is not None and not report.ok else "")
-    return METHOD_LABELS.get(method, method) + depth
+    return method_style(method).label + depth
 
 
 # ----------------------------------------------------------------------------- plots
@@ -365,10 +387,8 @@ def plot_penetration(depths: Mapping[str, np.ndarray], path: str | Path, *, tole
         for method, series in depths.items():
             s = np.asarray(series, dtype=float)
             t = np.arange(s.size) / fps
-            colour = METHOD_COLOURS.get(method, (0.4, 0.4, 0.4, 1.0))
-            if method == "kinematic":
-                colour = (0.85, 0.62, 0.0, 1.0)  # a darker yellow reads better on white
-            ax.plot(t, 1000 * s, color=colour, lw=1.6, label=METHOD_LABELS.get(method, method))
+            style = method_style(method)
+            ax.plot(t, 1000 * s, color=style.line or style.colour, lw=1.6, label=style.label)
         ax.axhline(1000 * tolerance, color="k", ls="--", lw=0.8, label=f"tolerance {1000 * tolerance:g} mm")
         ax.set_xlabel("time (s)")
         ax.set_ylabel("max penetration (mm)")

@@ -21,6 +21,7 @@ from .._output import staged_dir
 from ..audit import AuditReport
 from ..character import Character
 from ..errors import ScenarioError
+from ..render import method_style
 from .run import ScenarioRun, audit_motion, run_scenario
 from .spec import _display_path, load_scenario, resolve_scenario_path
 
@@ -268,12 +269,6 @@ def summary_table(report: Mapping[str, Any]) -> str:
     return "\n".join(rows)
 
 
-#: How Table 2 labels each method: ours and CH05, with contacts (the default) and as
-#: published (``-paper``).
-TABLE_LABELS = {"topology": "ours", "kinematic": "CH05+contacts",
-                "topology-paper": "ours (paper)", "kinematic-paper": "CH05 (paper)"}
-
-
 def table2(reports: Sequence[Mapping[str, Any]], markdown: bool = False) -> str:
     """The paper's Table 2 (database size, frame time per method) plus the penetration
     columns the paper showed only as pictures: one row per scenario and method."""
@@ -287,7 +282,7 @@ def table2(reports: Sequence[Mapping[str, Any]], markdown: bool = False) -> str:
     for r in reports:
         for method, s in r["methods"].items():
             body.append([r["scenario"], str(r["db_size"]), str(r["frames"]),
-                         TABLE_LABELS.get(method, method), g(s, "frame_time_median_ms"),
+                         method_style(method).short, g(s, "frame_time_median_ms"),
                          g(s, "penetrating_frames", fmt="{:.0f}"), g(s, "max_depth", 1000),
                          g(s, "dragged_error_median", 1000)])
     if markdown:
