@@ -73,9 +73,10 @@ def read_npz(path: Path, error: type[TopoIKError], noun: str) -> dict[str, np.nd
     if not path.is_file():
         raise error(f"{path}: no such {noun} file (not found)")
     try:
-        with np.load(path, allow_pickle=False) as z:
-            if not hasattr(z, "files"):
-                raise error(f"{path}: not a {noun} (.npz archive): a bare array")
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):  # a .npy saved under an .npz name
+            raise error(f"{path}: not a {noun} (.npz archive): a bare array")
+        with z:
             return {k: z[k] for k in z.files}
     except TopoIKError:
         raise

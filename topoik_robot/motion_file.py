@@ -21,7 +21,6 @@ from ._validate import as_poses, read_npz
 from .errors import MotionError, PoseError
 
 DEFAULT_FPS = 30.0
-#: What numpy and zipfile raise on a damaged archive.
 
 
 @dataclass

@@ -15,6 +15,7 @@ the moment the fix lands, so the list cannot go stale.
 
 from __future__ import annotations
 
+import io
 import os
 import shutil
 import subprocess
@@ -80,6 +81,13 @@ def _database_bytes(nan: bool = False) -> bytes:
     return _DB_CACHE[key]
 
 
+def _bare_array() -> bytes:
+    """A .npy array saved under an .npz name."""
+    buf = io.BytesIO()
+    np.save(buf, _standing_motion())
+    return buf.getvalue()
+
+
 def _text(name: str) -> bytes:
     return (REPO / name).read_bytes()
 
@@ -114,6 +122,7 @@ def _readers() -> dict[str, tuple[str, Callable[[], bytes], dict[str, Callable[[
             "empty": lambda: b"",
             "wrongtype": lambda: scen,
             "database": lambda: _database_bytes(),
+            "bare_array": _bare_array,
             "nan": lambda: _motion_bytes(np.where(np.arange(57) == 9, np.nan,
                                                   _standing_motion())),
             "zero_quaternion": lambda: _motion_bytes(_standing_motion() * (
@@ -124,6 +133,7 @@ def _readers() -> dict[str, tuple[str, Callable[[], bytes], dict[str, Callable[[
             "flipped": lambda: _flipped(_database_bytes()),
             "empty": lambda: b"",
             "wrongtype": lambda: _motion_bytes(),
+            "bare_array": _bare_array,
             "nan": lambda: _database_bytes(nan=True),
         }),
         "robot": ("robot.toml", lambda: robot, {
