@@ -31,11 +31,16 @@ def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
     return [mujoco.mj_id2name(model, obj, i) or "" for i in range(count)]
 
 
+def default_model_path() -> Path:
+    """The packaged humanoid's MJCF, ``models/humanoid.xml``."""
+    return data_path("models", "humanoid.xml")
+
+
 class Character:
-    """A humanoid loaded from MJCF (default: the packaged ``models/humanoid.xml``)."""
+    """A humanoid loaded from MJCF (default: :func:`default_model_path`)."""
 
     def __init__(self, model_path: str | Path | None = None) -> None:
-        path = Path(model_path) if model_path is not None else data_path("models", "humanoid.xml")
+        path = Path(model_path) if model_path is not None else default_model_path()
         if not path.is_file():
             raise ModelError(f"model file not found: {path}")
         try:

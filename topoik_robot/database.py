@@ -41,11 +41,11 @@ from scipy.spatial import cKDTree
 
 from ._cache import memoize
 from ._progress import progress as progress_bar
-from .character import Character
+from .character import Character, default_model_path
 from .curves import BodyCurves, InteractionCurves, object_curves
 from .database_file import read_database, write_database
-from .errors import DatabaseError, ModelError, MotionFileError, PoseError
-from .scenes import LIBRARY_THRESHOLD, SCENES
+from .errors import DatabaseError, ModelError, MotionFileError, PoseError, UnknownNameError
+from .scenes import LIBRARY_THRESHOLD, SCENES, scene_path
 
 #: Near-duplicate threshold: sum over joint positions of squared differences, m^2.
 DEFAULT_THRESHOLD = 0.08
@@ -85,17 +85,14 @@ def filter_indices(points: np.ndarray, threshold: float) -> np.ndarray:
 
 
 def _scene_object(scene: str | Path) -> tuple[str, Path | None]:
-    """Scene label and MJCF path (None for "basic")."""
-    if isinstance(scene, str) and scene in SCENES:
-        if scene == "basic":
-            return scene, None
-        from ._resources import data_path
-
-        return scene, data_path("models", f"scene_{scene}.xml")
-    path = Path(scene)
-    if not path.is_file():
+    """Scene label and MJCF path (None for "basic", which has no objects)."""
+    if scene == "basic":
+        return scene, None
+    try:
+        path = scene_path(scene)
+    except (ModelError, UnknownNameError):
         raise DatabaseError(f"unknown scene {scene!r}; known: {', '.join(SCENES)} "
-                            "or an MJCF file with object curve sites")
+                            "or an MJCF file with object curve sites") from None
     return str(scene), path
 
 
@@ -361,13 +358,14 @@ class MotionDatabase:
 
         Loaded from the package's ``databases/default_<kind>.npz`` (read once per process),
         so every install sees the same records whatever its MuJoCo or numpy version; it is
-        never regenerated here. Developers regenerate it with :meth:`generate_default`
+        never regenerated here. It is one object per kind and model file: its ``character``
+        is the process's own for that file, not necessarily ``character``. Developers regenerate it with :meth:`generate_default`
         (``topoik db build --source default:KIND``); the file records the digests of the
         generator's inputs (:func:`topoik_robot.motions.library.input_digests`), and the
         tests fail when they no longer match.
         """
-        path = default_database_path(kind)
-        return _load_shipped(str(path), str((character or Character()).path))
+        model = character.path if character is not None else default_model_path()
+        return _load_shipped(str(default_database_path(kind)), str(model))
 
     @classmethod
     def generate_default(cls, kind: str = "basic", character: Character | None = None, *,

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 #: CMU (Y-up, facing +z) to MuJoCo (Z-up, facing +x): a CMU vector (x, y, z) is (z, x, y).
 CMU_TO_MUJOCO = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -102,6 +101,8 @@ def nearest_axis_angle(target: np.ndarray, axis: np.ndarray) -> np.ndarray:
 
 def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
     """Rotation matrices (T, 3, 3) -> quaternions (T, 4) w x y z with w >= 0."""
+    from scipy.spatial.transform import Rotation  # only the importers need scipy's start-up
+
     xyzw = Rotation.from_matrix(rot).as_quat()
     q = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)
     return q * np.where(q[:, :1] < 0, -1.0, 1.0)

@@ -18,6 +18,7 @@ from typing import TypedDict
 from .._cache import memoize
 from .._resources import data_path
 from .._toml import TomlChecker
+from ..character import default_model_path
 from ..errors import ModelError
 from .channels import CHANNEL_INDEX, CHANNELS
 from .control_table import SERVO_MODELS
@@ -81,7 +82,7 @@ def _mjcf_joint_names(path: str) -> frozenset[str]:
 def default_source_joints() -> frozenset[str] | None:
     """Joint names of the packaged humanoid, or None when it is not available."""
     try:
-        path = data_path("models", "humanoid.xml")
+        path = default_model_path()
     except ModelError:
         return None
     return _mjcf_joint_names(str(path))

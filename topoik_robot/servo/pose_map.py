@@ -224,9 +224,9 @@ class Retargeter:
 
     def __init__(self, source: object = None, bodies: Mapping[str, str] | None = None) -> None:
         if source is None:
-            from .._resources import data_path
+            from ..character import default_model_path
 
-            source = data_path("models", "humanoid.xml")
+            source = default_model_path()
         if isinstance(source, (str, Path)):
             try:
                 model = mujoco.MjModel.from_xml_path(str(source))
