@@ -37,3 +37,19 @@ def test_bone_layout_reads_the_model_once_per_character(character):
     names = [b.name for b in lay.bones]
     assert all(names.index(b.parent) < k for k, b in enumerate(lay.bones) if b.parent)
     assert 0.7 < lay.leg < 1.1  # hip to ankle, metres
+
+
+def test_the_cached_layout_lets_its_character_go():
+    """A layout is cached per live character; it must not keep that character alive."""
+    import gc
+    import weakref
+
+    from topoik_robot import Character
+    from topoik_robot.motions.conventions import bone_layout
+
+    c = Character()
+    assert bone_layout(c) is bone_layout(c)
+    ref = weakref.ref(c)
+    del c
+    gc.collect()
+    assert ref() is None

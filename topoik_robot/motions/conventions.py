@@ -64,7 +64,6 @@ class BoneLayout:
 
     def __init__(self, character: Character) -> None:
         m = character.model
-        self.character = character
         self.bones: list[Bone] = []
         for b in range(1, m.nbody):
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)
