@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import gc
+import weakref
+
 import numpy as np
 
 from topoik_robot import Character
@@ -41,12 +44,6 @@ def test_bone_layout_reads_the_model_once_per_character(character):
 
 def test_the_cached_layout_lets_its_character_go():
     """A layout is cached per live character; it must not keep that character alive."""
-    import gc
-    import weakref
-
-    from topoik_robot import Character
-    from topoik_robot.motions.conventions import bone_layout
-
     c = Character()
     assert bone_layout(c) is bone_layout(c)
     ref = weakref.ref(c)
