@@ -2,8 +2,9 @@
 
 Every defect in a TOML file raises the caller's :class:`~topoik_robot.errors.TopoIKError`
 subclass as ``<file>:<line>: key '<key>': <problem>``: the key is dotted from its table
-(``solver.k``, ``drag[1].keys``, ``move[0].frames``, ``robot.protocol``), and the line is
-found in the text (left out when the data did not come from a file).
+(``solver.k``, ``drag.keys``, ``move[0].frames``, ``robot.protocol``), and the line is
+found in the text (left out when the data did not come from a file); the line locates
+the table of an array (the second ``[[drag]]``).
 """
 
 from __future__ import annotations
@@ -78,12 +79,18 @@ class TomlChecker(Generic[E]):
 
     ``section`` and ``index`` locate a key in the ``index``-th ``[section]`` or
     ``[[section]]`` table (for the line number only; the key itself is given dotted).
+    ``context`` starts every problem (a servo's "id 5 (r_el)"); see :meth:`within`.
     """
 
-    def __init__(self, text: str, path: Path | str, error: type[E]) -> None:
+    def __init__(self, text: str, path: Path | str, error: type[E], context: str = "") -> None:
         self.text = text
         self.path = path
         self.error = error
+        self.context = context
+
+    def within(self, context: str) -> TomlChecker[E]:
+        """The same checker, its problems starting with ``context``."""
+        return TomlChecker(self.text, self.path, self.error, context)
 
     def fail(self, key: str, problem: str, section: str | None = None,
              index: int = 0) -> E:
@@ -93,7 +100,8 @@ class TomlChecker(Generic[E]):
         if line is None and section is not None and self.text:
             line = line_of(self.text, "", section, index)
         where = f"{self.path}:{line}" if line is not None else f"{self.path}"
-        return self.error(f"{where}: key {key!r}: {problem}")
+        context = f"{self.context}: " if self.context else ""
+        return self.error(f"{where}: key {key!r}: {context}{problem}")
 
     def number(self, value: Any, key: str, *, lo: float | None = None, hi: float | None = None,
                integer: bool = False, section: str | None = None, index: int = 0,

@@ -359,10 +359,11 @@ class MotionDatabase:
         Loaded from the package's ``databases/default_<kind>.npz`` (read once per process),
         so every install sees the same records whatever its MuJoCo or numpy version; it is
         never regenerated here. It is one object per kind and model file: its ``character``
-        is the process's own for that file, not necessarily ``character``. Developers regenerate it with :meth:`generate_default`
-        (``topoik db build --source default:KIND``); the file records the digests of the
-        generator's inputs (:func:`topoik_robot.motions.library.input_digests`), and the
-        tests fail when they no longer match.
+        is the process's own for that file, not necessarily ``character``. Developers
+        regenerate it with :meth:`generate_default` (``topoik db build --source
+        default:KIND``); the file records the digests of the generator's inputs
+        (:func:`topoik_robot.motions.library.input_digests`), and the tests fail when they
+        no longer match.
         """
         model = character.path if character is not None else default_model_path()
         return _load_shipped(str(default_database_path(kind)), str(model))

@@ -83,9 +83,8 @@ def parse_script(data: Mapping[str, Any], path: str = "<script>", text: str = ""
             raise fail("", "must be a table")
         chk.known_keys(e, ("handle", "to", "by", "frames", "action", "method"), f"{where}.",
                        "move", i)
-        frames = e.get("frames", 30 if ("to" in e or "by" in e) else 1)
-        if not isinstance(frames, int) or isinstance(frames, bool) or frames < 1:
-            raise fail("frames", f"must be an integer >= 1, got {frames!r}")
+        frames = int(chk.number(e.get("frames", 30 if ("to" in e or "by" in e) else 1),
+                                f"{where}.frames", lo=1, integer=True, section="move", index=i))
         handle = e.get("handle")
         if handle is not None and handle not in END_EFFECTORS:
             raise fail("handle", f"unknown handle {handle!r}; known: {', '.join(END_EFFECTORS)}")

@@ -174,9 +174,7 @@ def parse_scenario(text: str, path: str | Path = "<scenario>",
     relative database paths)."""
     chk = TomlChecker(text, path, ScenarioError)
     doc = parse_toml(text, path, ScenarioError)
-    for key in doc:
-        if key not in _TOP_KEYS:
-            raise chk.fail(key, f"unknown key; known keys: {', '.join(sorted(_TOP_KEYS))}")
+    chk.known_keys(doc, _TOP_KEYS)
     ch = character or Character()
 
     def req(key: str) -> Any:
@@ -226,10 +224,7 @@ def parse_scenario(text: str, path: str | Path = "<scenario>",
     start = doc.get("start", {"pose": "standing"})
     if not isinstance(start, dict):
         raise chk.fail("start", "must be a table: { record = N } or { pose = \"standing\" }")
-    for key in start:
-        if key not in _START_KEYS:
-            raise chk.fail(f"start.{key}", f"unknown key; known: {', '.join(sorted(_START_KEYS))}",
-                           "start")
+    chk.known_keys(start, _START_KEYS, "start.", "start")
     forms = [k for k in ("record", "pose", "source") if k in start]
     if len(forms) != 1 or ("frame" in start and "source" not in start):
         raise chk.fail("start", "give exactly one of record = N, pose = \"standing\" or "
@@ -248,10 +243,8 @@ def parse_scenario(text: str, path: str | Path = "<scenario>",
     if not isinstance(solver, dict):
         raise chk.fail("solver", "must be a table")
     settings: dict[str, Any] = {}
+    chk.known_keys(solver, _SOLVER_KEYS, "solver.", "solver")
     for key, value in solver.items():
-        if key not in _SOLVER_KEYS:
-            raise chk.fail(f"solver.{key}", f"unknown solver setting; known: "
-                           f"{', '.join(_SOLVER_KEYS)}", "solver")
         if _SOLVER_KEYS[key] is int:
             lo = 1 if key in ("latent_dim", "iterations") else 2
             settings[key] = int(chk.number(value, f"solver.{key}", lo=lo, integer=True,
@@ -269,10 +262,7 @@ def parse_scenario(text: str, path: str | Path = "<scenario>",
         sec = "drag"
         if not isinstance(d, dict):
             raise chk.fail("drag", "each drag must be a table", sec, i)
-        for key in d:
-            if key not in _DRAG_KEYS:
-                raise chk.fail(f"drag.{key}", f"unknown key; known: {', '.join(sorted(_DRAG_KEYS))}",
-                               sec, i)
+        chk.known_keys(d, _DRAG_KEYS, "drag.", sec, i)
         if "joint" not in d:
             raise chk.fail("drag", f"drag #{i + 1} has no 'joint'", sec, i)
         joint = joint_name(d["joint"], "drag.joint", sec, i)
@@ -309,10 +299,8 @@ def parse_scenario(text: str, path: str | Path = "<scenario>",
     render = doc.get("render", {})
     if not isinstance(render, dict):
         raise chk.fail("render", "must be a table")
+    chk.known_keys(render, _RENDER_KEYS, "render.", "render")
     for key, value in render.items():
-        if key not in _RENDER_KEYS:
-            raise chk.fail(f"render.{key}", f"unknown key; known: {', '.join(sorted(_RENDER_KEYS))}",
-                           "render")
         if key == "lookat":
             if not isinstance(value, list) or len(value) != 3:
                 raise chk.fail("render.lookat", "must be [x, y, z]", "render")

@@ -173,20 +173,20 @@ def parse_map(data: object, *, where: str = "<servo map>", base_dir: Path | None
     seen_joints: dict[str, int] = {}
     for i, raw in enumerate(raw_servos):
         spec = _parse_servo(chk, raw, i, protocol, robot_set, source_set, tracking)
-        who = f"id {spec.id} ({spec.joint})"
+        servo = chk.within(f"id {spec.id} ({spec.joint})")
         if spec.id in seen_ids:
-            raise chk.fail(f"servo[{i}].id", f"{who}: duplicate id {spec.id} (already used by "
-                           f"servo[{seen_ids[spec.id]}])", "servo", i)
+            raise servo.fail(f"servo[{i}].id", f"duplicate id {spec.id} (already used by "
+                             f"servo[{seen_ids[spec.id]}])", "servo", i)
         if spec.joint in seen_joints:
-            raise chk.fail(f"servo[{i}].joint", f"{who}: joint {spec.joint!r} is already "
-                           f"driven by servo[{seen_joints[spec.joint]}]", "servo", i)
+            raise servo.fail(f"servo[{i}].joint", f"joint {spec.joint!r} is already driven by "
+                             f"servo[{seen_joints[spec.joint]}]", "servo", i)
         seen_ids[spec.id] = i
         seen_joints[spec.joint] = i
         rng = ranges.get(spec.joint)
         if rng is not None and (spec.min < rng[0] - 1e-5 or spec.max > rng[1] + 1e-5):
-            raise chk.fail(f"servo[{i}].min", f"{who}: limits [{spec.min:.4f}, "
-                           f"{spec.max:.4f}] rad exceed the robot model's joint range "
-                           f"[{rng[0]:.4f}, {rng[1]:.4f}]", "servo", i)
+            raise servo.fail(f"servo[{i}].min", f"limits [{spec.min:.4f}, {spec.max:.4f}] rad "
+                             f"exceed the robot model's joint range "
+                             f"[{rng[0]:.4f}, {rng[1]:.4f}]", "servo", i)
         specs.append(spec)
     return specs, MapSettings(name=name, protocol=protocol, baudrate=baudrate,
                               rate_hz=rate_hz, temperature_limit=temp,
@@ -258,28 +258,21 @@ def _parse_servo(chk: TomlChecker[ServoMapError], raw: object, i: int, protocol:
     if not isinstance(raw, Mapping):
         raise chk.fail(f"servo[{i}]", "must be a table", "servo", i)
     sid, joint = raw.get("id"), raw.get("joint")
-    who = ""  # "id 5 (r_el): ", what a servo person knows the servo by
+    who = ""  # "id 5 (r_el)", what a servo person knows the servo by
     if isinstance(sid, int) and not isinstance(sid, bool):
-        who = f"id {sid} ({joint}): " if isinstance(joint, str) else f"id {sid}: "
+        who = f"id {sid} ({joint})" if isinstance(joint, str) else f"id {sid}"
     elif isinstance(joint, str):
-        who = f"{joint}: "
+        who = joint
+    servo = chk.within(who)
 
     def fail(key: str, problem: str) -> ServoMapError:
-        return chk.fail(f"servo[{i}].{key}", who + problem, "servo", i)
+        return servo.fail(f"servo[{i}].{key}", problem, "servo", i)
 
     def number(key: str, default: float | None = None, *, integer: bool = False) -> float:
-        value = raw.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise fail(key, f"must be a number, got {value!r}")
-        if integer and not isinstance(value, int):
-            raise fail(key, f"must be an integer, got {value!r}")
-        if not math.isfinite(value):
-            raise fail(key, f"must be finite, got {value!r}")
-        return float(value)
+        return float(servo.number(raw.get(key, default), f"servo[{i}].{key}", integer=integer,
+                                  section="servo", index=i))
 
-    for key in raw:
-        if key not in _SERVO_KEYS:
-            raise fail(key, f"unknown key; known keys: {', '.join(sorted(_SERVO_KEYS))}")
+    servo.known_keys(raw, _SERVO_KEYS, f"servo[{i}].", "servo", i)
     for key in _REQUIRED_SERVO_KEYS:
         if key not in raw:
             raise fail(key, "missing")
