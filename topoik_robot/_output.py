@@ -45,12 +45,21 @@ def check_output_dir(path: str | Path, what: str = "--out") -> Path:
     return p
 
 
-def check_output_file(path: str | Path, what: str = "output") -> Path:
-    """``path`` as a Path when a file can be written there (its folder may be created)."""
+def check_output_file(path: str | Path, what: str = "output", *,
+                      new_folder: bool = True) -> Path:
+    """``path`` as a Path when a file can be written there; else OutputError.
+
+    With ``new_folder`` its folder may be made by the writer; without, it must exist.
+    """
     p = Path(path)
     if p.is_dir():
         raise OutputError(f"{what} {p} is a folder, not a file")
-    check_output_dir(p.parent if str(p.parent) else Path("."), what=f"{what} {p}: folder")
+    folder = p.parent if str(p.parent) else Path(".")
+    if not new_folder and not folder.is_dir():
+        raise OutputError(f"{what} {p}: cannot write: no such folder {folder}")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise OutputError(f"{what} {p}: cannot write: permission denied")
+    check_output_dir(folder, what=f"{what} {p}: folder")
     return p
 
 

@@ -9,18 +9,17 @@ of another version, model or model geometry with a :class:`DatabaseError` naming
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._atomic import atomic_write
+from ._output import check_output_file
 from ._validate import read_npz
 from .character import Character
 from .curves import BODY_CURVES, BodyCurves, InteractionCurves
-from .errors import DatabaseError
+from .errors import DatabaseError, OutputError
 
 if TYPE_CHECKING:
     from .database import MotionDatabase
@@ -188,23 +187,13 @@ def _one_line(exc: BaseException) -> str:
 
 
 def check_writable(path: str | Path) -> Path:
-    """``path`` as a Path if a file can be written there (its folder exists and is writable,
-    and it is not a folder); else :class:`DatabaseError` naming it. Call before long work so
-    a bad output path fails at once, with nothing written."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise DatabaseError(f"{path}: is a folder, not a database file path")
-    if not folder.is_dir():
-        raise DatabaseError(f"{path}: cannot write database: no such folder {folder}")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise DatabaseError(f"{path}: cannot write database: permission denied")
-    try:  # a real probe: permission bits say nothing for root, /proc or a read-only mount
-        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=folder)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise DatabaseError(f"{path}: cannot write database: {exc.strerror or exc}") from exc
-    return path
+    """``path`` as a Path if a database file can be written there (its folder exists and is
+    writable, and it is not a folder); else :class:`DatabaseError` naming it. Call before
+    long work so a bad output path fails at once, with nothing written."""
+    try:
+        return check_output_file(path, "database", new_folder=False)
+    except OutputError as exc:
+        raise DatabaseError(str(exc)) from None
+
 
 

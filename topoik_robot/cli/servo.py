@@ -9,7 +9,6 @@ thin layer over :mod:`topoik_robot.servo`.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._output import check_output_file
 from ..errors import TopoIKError, error_line
 from ..servo.errors import ServoError
 from ..servo.guard import DEFAULT_COLLISION_TOLERANCE
@@ -230,16 +230,6 @@ def _make_port(args: argparse.Namespace, smap: ServoMap) -> MockBus | str:
     return bus
 
 
-def _check_writable(path: str | Path) -> Path:
-    p = Path(path)
-    folder = p.parent if str(p.parent) else Path(".")
-    if p.is_dir():
-        raise ServoError(f"--export {p}: is a directory")
-    if not folder.is_dir() or not os.access(folder, os.W_OK):
-        raise ServoError(f"--export {p}: cannot write into {folder}")
-    return p
-
-
 def ticks_csv(smap: ServoMap, record: list[tuple[float, dict[int, int]]]) -> str:
     """One row per sent cycle: time (s, from the first) and every servo's goal tick."""
     lines = ["time_s," + ",".join(smap.joint_names)]
@@ -327,7 +317,8 @@ def cmd_play(args: argparse.Namespace) -> int:
             raise ServoError(f"--speed must be positive, got {args.speed}")
         if args.rate is not None and not (np.isfinite(args.rate) and 0 < args.rate <= 1000):
             raise ServoError(f"--rate must be in (0, 1000] Hz, got {args.rate:g}")
-        export = _check_writable(args.export) if args.export else None
+        export = (check_output_file(args.export, "--export", new_folder=False)
+                  if args.export else None)
         qpos, fps = load_motion(args.motion, args.fps)
         try:
             angles = _servo_angles(smap, qpos, args.humanoid,
