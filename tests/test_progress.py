@@ -13,3 +13,16 @@ def test_progress_lines_in_a_log(capsys, monkeypatch) -> None:
     assert "\r" not in "".join(lines)
     assert list(_progress.progress(range(5), "quiet", enabled=False)) == list(range(5))
     assert capsys.readouterr().err == ""
+
+
+def test_counter_reports_each_piece_of_work_like_progress(capsys, monkeypatch):
+    monkeypatch.setattr(_progress, "_LOG_EVERY", 0.0)
+    report = _progress.counter(unit="frame")
+    for method in ("topology", "kinematic"):
+        for done in range(1, 4):
+            report(method, done, 3)
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "topology: 1/3 frames"
+    assert lines[2].startswith("topology: 3/3 frames in ")
+    assert lines[3] == "kinematic: 1/3 frames" and "\r" not in "".join(lines)
+    assert _progress.counter(enabled=False) is None

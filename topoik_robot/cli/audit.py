@@ -18,21 +18,6 @@ DEMO_FRAMES = 120  # half the full 240: the drags are still slow enough to follo
 DEFAULT_DEMO_DIR = "topoik-demo"
 
 
-def _progress(enabled: bool):
-    if not enabled:
-        return None
-    state = {"last": 0.0}
-
-    def report(method: str, done: int, total: int) -> None:
-        now = time.monotonic()
-        if done == total or now - state["last"] > 0.5:
-            state["last"] = now
-            end = "\n" if done == total else ""
-            print(f"\r  {method:9s} frame {done:4d}/{total}", end=end, file=sys.stderr, flush=True)
-
-    return report
-
-
 def _write_table(out: Path, reports: list[dict[str, Any]]) -> None:
     from .._atomic import atomic_write_text
     from .._output import check_output_dir
@@ -49,6 +34,7 @@ def _run_many(paths: list[Path], out: Path | None, args: argparse.Namespace,
               nested: bool = True) -> list[dict[str, Any]]:
     """Run scenarios; results go into ``out/<scenario>/`` (``nested``) or ``out`` itself for
     a single scenario."""
+    from .._progress import counter
     from ..scenario import run_and_write, summary_table
 
     chatty = not args.json and not args.quiet
@@ -59,7 +45,7 @@ def _run_many(paths: list[Path], out: Path | None, args: argparse.Namespace,
         target = None if out is None else (out if len(paths) == 1 and not nested else out / path.stem)
         rep = run_and_write(path, target, methods=methods, tolerance=args.tolerance,
                             frames=frames, pictures=not args.no_pictures,
-                            progress=_progress(chatty), scene=getattr(args, "scene", None))
+                            progress=counter(chatty, unit="frame"), scene=getattr(args, "scene", None))
         reports.append(rep)
         if not args.json and not args.quiet:
             print(summary_table(rep))
