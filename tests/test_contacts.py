@@ -45,7 +45,7 @@ def test_kinds_and_the_margin(chair_db):
     assert (rows.distance < 0.05 + 1e-9).all()
     np.testing.assert_array_equal(rows.clearance[rows.kind == FLOOR], -0.001)
     np.testing.assert_array_equal(rows.clearance[rows.kind != FLOOR], 0.003)
-    names = cc.pair_names(rows)
+    names = cc.pair_names(rows.geoms)
     assert all("floor" in n for n, k in zip(names, rows.kind, strict=True) if k == FLOOR)
     # the MJCF's exclusions hold: the pelvis never meets its own thighs
     assert not any({"root_pelvis", "lfemur_thigh"} <= set(n.split("-")) for n in names)
@@ -56,7 +56,7 @@ def test_a_multi_geom_body_is_seen_within_the_margin(character):
     cc = ContactConstraints("basic", margin=0.05)
     pose = character.place_on_floor(character.default_pose())
     pose[2] += 0.015
-    names = cc.pair_names(cc.compute(pose))
+    names = cc.pair_names(cc.compute(pose).geoms)
     for geom in ("lfoot_heel", "lfoot_foot", "rfoot_heel", "rfoot_foot"):
         assert f"floor-{geom}" in names
 

@@ -11,9 +11,7 @@ from topoik_robot.refine import FullSpaceRefinement
 def setup():
     ch = Character()
     kin = Kinematics(ch.model)
-    lo, hi = np.full(ch.nv, -np.inf), np.full(ch.nv, np.inf)
-    lo[ch.hinge_dof], hi[ch.hinge_dof] = ch.ranges[:, 0], ch.ranges[:, 1]
-    refine = FullSpaceRefinement(kin, ContactConstraints("basic"), lo, hi)
+    refine = FullSpaceRefinement(kin, ContactConstraints("basic"))
     audit = ContactAudit("basic")
     db = MotionDatabase.default("basic")
     clean = [q for q in db.poses[::25] if audit.check(q, 0.0).ok]

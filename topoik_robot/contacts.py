@@ -177,26 +177,21 @@ class ContactConstraints:
         weight) pairs) and ``iterations``: built once per setting, not once per posture."""
         key = (keep, iterations)
         if key not in self._projections:
-            m, kin = self.model, self.kinematics
+            kin = self.kinematics
             names = np.array(kin.point_names)
             weights = np.ones(kin.point_body.size)
             for name, w in keep:  # a body and its end-effector site may share a name
                 weights[names == name] = float(w)
-            lo, hi = np.full(m.nv, -np.inf), np.full(m.nv, np.inf)
-            limited = m.jnt_limited.astype(bool)
-            lo[m.jnt_dofadr[limited]] = m.jnt_range[limited, 0]
-            hi[m.jnt_dofadr[limited]] = m.jnt_range[limited, 1]
             # several solves after the posture comes clear, so that a linear step that
             # overshot is pulled back: touching ends touching
             self._projections[key] = FullSpaceRefinement(
-                kin, self, lo, hi, iterations=iterations, min_iterations=3,
+                kin, self, iterations=iterations, min_iterations=3,
                 point_weights=weights)
         return self._projections[key]
 
-    def pair_names(self, rows: ContactRows, which: np.ndarray | None = None) -> list[str]:
-        """``geom1-geom2`` names of the rows (all, or those selected by ``which``)."""
-        g = rows.geoms if which is None else rows.geoms[which]
-        return [f"{self.geom_names[a]}-{self.geom_names[b]}" for a, b in g]
+    def pair_names(self, geoms: np.ndarray) -> list[str]:
+        """``geom1-geom2`` names of geom id pairs (K, 2), e.g. ``rows.geoms``."""
+        return [f"{self.geom_names[a]}-{self.geom_names[b]}" for a, b in geoms]
 
 
 @dataclass

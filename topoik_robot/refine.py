@@ -56,18 +56,18 @@ class RefineResult:
     qpos: np.ndarray
     iterations: int = 0
     active_geoms: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
-    geom_names: list[str] = field(default_factory=list, repr=False)
+    contacts: ContactConstraints | None = field(default=None, repr=False)  # names the pairs
     min_distance: float = float("inf")
     target_given_up: bool = False
     residuals: np.ndarray = field(default_factory=lambda: np.zeros(0))
     soft_contacts: bool = False  # the hard QP was infeasible; contacts were softened
+    reverted: bool = False  # the last step ended inside something: the last clean iterate
+    prior_error: float = float("nan")  # the prior's largest target miss per axis, metres
 
     @property
     def active_pairs(self) -> list[str]:
         """``geom1-geom2`` names of the active pairs (built when read: a diagnostic)."""
-        return [f"{self.geom_names[a]}-{self.geom_names[b]}" for a, b in self.active_geoms]
-    reverted: bool = False  # the last step ended inside something: the last clean iterate
-    prior_error: float = float("nan")  # the prior's largest target miss per axis, metres
+        return [] if self.contacts is None else self.contacts.pair_names(self.active_geoms)
 
 
 class FullSpaceRefinement:
@@ -75,8 +75,6 @@ class FullSpaceRefinement:
 
     - ``kinematics``: points and Jacobians of the character.
     - ``contacts``: the scene's contact constraints (None: joint ranges and targets only).
-    - ``lo``, ``hi`` (nv,): bounds of each dof in the velocity space relative to zero
-      (``-inf``/``inf`` for the root), radians.
     - ``iterations``: QP solves per call, up to ``max_iterations`` while a target is unmet
       and the steps are still limited by the margin (catching up after a fast move); it
       stops after ``min_iterations`` once the targets are met and nothing is inside
@@ -97,7 +95,7 @@ class FullSpaceRefinement:
     """
 
     def __init__(self, kinematics: Kinematics, contacts: ContactConstraints | None,
-                 lo: np.ndarray, hi: np.ndarray, *, iterations: int = 3, rho: float = 0.02,
+                 *, iterations: int = 3, rho: float = 0.02,
                  max_iterations: int = 10, min_iterations: int = 1,
                  target_weight: float = 1e3, trust: float = 0.25,
                  tolerance: float = 5e-4, slack_tol: float = 1e-3, revert_tol: float = 5e-3,
@@ -119,10 +117,13 @@ class FullSpaceRefinement:
         self.small_step = float(small_step)
         self.prior_scale = float(prior_scale)
         self.max_point_step = 0.5 * contacts.margin if contacts is not None else np.inf
-        self._lo = np.asarray(lo, dtype=float)
-        self._hi = np.asarray(hi, dtype=float)
+        m = kinematics.model
         self._hinge_dof = kinematics.hinge_dof
-        self._hinge_qpos = kinematics.model.jnt_qposadr[kinematics.hinge_jnt].astype(int)
+        self._hinge_qpos = m.jnt_qposadr[kinematics.hinge_jnt].astype(int)
+        # the hinges' ranges (radians; unlimited hinges are unbounded), from the model
+        limited = m.jnt_limited[kinematics.hinge_jnt].astype(bool)
+        self._hinge_lo = np.where(limited, m.jnt_range[kinematics.hinge_jnt, 0], -np.inf)
+        self._hinge_hi = np.where(limited, m.jnt_range[kinematics.hinge_jnt, 1], np.inf)
         n_pts = kinematics.point_body.size
         w = np.ones(n_pts) if point_weights is None else np.asarray(point_weights, dtype=float)
         self._point_w = np.repeat(np.sqrt(w), 3)  # per row of the stacked (3P) point Jacobian
@@ -234,7 +235,7 @@ class FullSpaceRefinement:
         if rows is not None and len(rows) and self.contacts is not None:
             active = rows.slack <= self.slack_tol
             result.active_geoms = rows.geoms[active]
-            result.geom_names = self.contacts.geom_names
+            result.contacts = self.contacts
             result.min_distance = rows.min_distance
             result.target_given_up = bool(active.any() and result.residuals.size
                                           and result.residuals.max() > self.tolerance)
@@ -255,8 +256,8 @@ class FullSpaceRefinement:
         upper = np.full(self.nv, self.trust)
         lower = -upper
         hq = q[self._hinge_qpos]
-        upper[self._hinge_dof] = np.minimum(upper[self._hinge_dof], self._hi[self._hinge_dof] - hq)
-        lower[self._hinge_dof] = np.maximum(lower[self._hinge_dof], self._lo[self._hinge_dof] - hq)
+        upper[self._hinge_dof] = np.minimum(upper[self._hinge_dof], self._hinge_hi - hq)
+        lower[self._hinge_dof] = np.maximum(lower[self._hinge_dof], self._hinge_lo - hq)
         lower = np.minimum(lower, 0.0)  # a hinge already past its range may come back
         upper = np.maximum(upper, 0.0)
         if rows is None or not len(rows):

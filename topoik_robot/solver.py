@@ -196,14 +196,11 @@ class TopologyIK:
         self._translation_continuity = float(translation_continuity)
         self._refinement: FullSpaceRefinement | None = None
         if self.contacts:
-            ch = self.character
-            lo, hi = np.full(ch.nv, -np.inf), np.full(ch.nv, np.inf)
-            lo[ch.hinge_dof], hi[ch.hinge_dof] = ch.ranges[:, 0], ch.ranges[:, 1]
             self._refinement = FullSpaceRefinement(
                 self._kin, ContactConstraints(db.scene, margin=margin, clearance=clearance,
                                               object_clearance=object_clearance,
                                               floor_clearance=floor_clearance),
-                lo, hi, iterations=refine_iterations, prior_scale=prior_scale)
+                iterations=refine_iterations, prior_scale=prior_scale)
         self.last_result: StepResult | None = None
         self._state: tuple[np.ndarray, np.ndarray] | None = None  # (last output, its latent)
 
