@@ -235,7 +235,8 @@ def resolve_contacts(constraints: ContactConstraints, qpos: np.ndarray, *,
         return ResolveResult(qpos=q0, moved=False, ok=True, displacement=0.0,
                              min_distance=result.min_distance)
     q = result.qpos
-    rows = constraints.compute(q)  # the final check is exact, not the last step's prediction
+    # the final check is exact: the rows measured at q, never the last step's prediction
+    rows = result.measured_rows if result.measured_rows is not None else constraints.compute(q)
     kin = constraints.kinematics
     displacement = float(np.linalg.norm(kin.forward(q) - kin.forward(q0), axis=1).max())
     ok = rows.min_slack >= -refine.slack_tol and displacement <= max_displacement

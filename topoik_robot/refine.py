@@ -63,6 +63,8 @@ class RefineResult:
     soft_contacts: bool = False  # the hard QP was infeasible; contacts were softened
     reverted: bool = False  # the last step ended inside something: the last clean iterate
     prior_error: float = float("nan")  # the prior's largest target miss per axis, metres
+    #: the contact rows measured at ``qpos`` itself (None when the last step's are predicted)
+    measured_rows: ContactRows | None = field(default=None, repr=False)
 
     @property
     def active_pairs(self) -> list[str]:
@@ -174,6 +176,7 @@ class FullSpaceRefinement:
             points = kin.forward(q)  # also the data the Jacobian below reads
             if it > 0 or rows is None:
                 rows = self.contacts.compute(q) if self.contacts is not None else None
+            measured = True  # rows are those of q
             err = target_pos - points[target_idx]
             met = self._met(err)
             clean = rows is None or rows.min_slack >= -self.slack_tol
@@ -206,6 +209,7 @@ class FullSpaceRefinement:
             if capped:
                 dq *= self.max_point_step / motion
             q = self._integrate(q, dq)
+            measured = False
             result.iterations = it + 1
             if motion < 1e-5 and clean:  # converged: the QP no longer moves the posture
                 break
@@ -229,8 +233,10 @@ class FullSpaceRefinement:
             # leg) ended inside something: fall back to the last clean iterate, or to the
             # least deep one.
             _, q, rows, err = best
+            measured = True
             result.reverted = True
         result.qpos = q
+        result.measured_rows = rows if measured else None
         result.residuals = np.sqrt(np.einsum("ij,ij->i", err, err))
         if rows is not None and len(rows) and self.contacts is not None:
             active = rows.slack <= self.slack_tol
