@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import PoseError, TopoIKError
+from .errors import PoseError, TopoIKError, one_line
 
 #: Where the root free joint's quaternion (w x y z) sits in a pose.
 ROOT_QUAT = slice(3, 7)
@@ -82,4 +82,4 @@ def read_npz(path: Path, error: type[TopoIKError], noun: str) -> dict[str, np.nd
         raise
     except _DAMAGED as exc:
         raise error(f"{path}: not a {noun} (.npz archive), or damaged: "
-                    f"{type(exc).__name__}: {' '.join(str(exc).split())}") from None
+                    f"{type(exc).__name__}: {one_line(exc)}") from None

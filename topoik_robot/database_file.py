@@ -19,7 +19,7 @@ from ._output import check_output_file
 from ._validate import read_npz
 from .character import Character
 from .curves import BODY_CURVES, BodyCurves, InteractionCurves
-from .errors import DatabaseError, OutputError
+from .errors import DatabaseError, OutputError, one_line
 
 if TYPE_CHECKING:
     from .database import MotionDatabase
@@ -89,7 +89,7 @@ def read_database(path: str | Path, character: Character) -> dict[str, Any]:
     except (TypeError, ValueError, IndexError, KeyError) as exc:
         if isinstance(exc, DatabaseError):
             raise
-        raise DatabaseError(f"{path}: malformed database: {_one_line(exc)}") from exc
+        raise DatabaseError(f"{path}: malformed database: {one_line(exc)}") from exc
 
 
 
@@ -179,11 +179,6 @@ def _pairs(path: Path, arrays: dict[str, np.ndarray], stem: str, kind: type) -> 
     if keys is None or values is None or keys.shape != values.shape or keys.ndim != 1:
         raise DatabaseError(f"{path}: malformed database: bad {stem} entries")
     return {str(k): kind(v) for k, v in zip(keys, values, strict=True)}
-
-
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    return text or type(exc).__name__
 
 
 def check_writable(path: str | Path) -> Path:

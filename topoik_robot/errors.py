@@ -10,10 +10,14 @@ from __future__ import annotations
 ERROR_PREFIX = "topoik: error: "
 
 
+def one_line(problem: object) -> str:
+    """``problem`` as one line: whitespace runs joined, its type's name when it is empty."""
+    return " ".join(str(problem).split()) or type(problem).__name__
+
+
 def error_line(problem: object) -> str:
     """``problem`` as the single line the command prints on stderr: prefixed, no newlines."""
-    text = " ".join(str(problem).split()) or type(problem).__name__
-    return ERROR_PREFIX + text
+    return ERROR_PREFIX + one_line(problem)
 
 
 class TopoIKError(Exception):

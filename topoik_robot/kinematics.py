@@ -23,6 +23,13 @@ def points_of(data: mujoco.MjData) -> np.ndarray:
     return np.concatenate([data.xpos[1:], data.site_xpos])
 
 
+def point_names(model: mujoco.MjModel) -> list[str]:
+    """Name of each point (P,): bodies 1..nbody-1, then sites ("" when unnamed)."""
+    obj = mujoco.mjtObj
+    return ([mujoco.mj_id2name(model, obj.mjOBJ_BODY, b) or "" for b in range(1, model.nbody)]
+            + [mujoco.mj_id2name(model, obj.mjOBJ_SITE, s) or "" for s in range(model.nsite)])
+
+
 def point_bodies(model: mujoco.MjModel) -> np.ndarray:
     """Body id of each point (P,): bodies 1..nbody-1, then each site's body."""
     return np.concatenate([np.arange(1, model.nbody), model.site_bodyid]).astype(int)
@@ -52,12 +59,8 @@ class Kinematics:
         self.data = mujoco.MjData(model)
         self.nv = int(model.nv)
         self.point_body = point_bodies(model)
-        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in
-                 range(1, model.nbody)]
-        names += [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, s) or "" for s in
-                  range(model.nsite)]
         #: name of each point: body names, then site names
-        self.point_names = names
+        self.point_names = point_names(model)
         self.ancestor = ancestor_mask(model, self.point_body).astype(float)[:, None, :]
         self.hinge_jnt = np.arange(1, model.njnt, dtype=int)
         self.hinge_dof = model.jnt_dofadr[self.hinge_jnt].astype(int)

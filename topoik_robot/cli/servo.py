@@ -150,13 +150,13 @@ def load_motion(path: str | Path, fps: float | None = None) -> tuple[np.ndarray,
     scenario name): the scenario is run with the topology-aware solver and its synthesized
     motion is played. A damaged or non-finite file is a
     :class:`~topoik_robot.errors.MotionError` naming it (and the first bad frame)."""
-    from ..motion_file import read_motion
+    from ..motion_file import is_motion_path, read_motion
 
     p = Path(path)
     if p.suffix.lower() == ".toml" or (p.suffix == "" and not p.parent.parts
                                         and not p.exists()):
         return _scenario_motion(p, fps)
-    if p.suffix.lower() != ".npz":
+    if not is_motion_path(p):
         raise ServoError(f"{p}: expected a MOTION.npz (key 'qpos'), a SCENARIO.toml or a "
                          f"packaged scenario name")
     motion = read_motion(p)
