@@ -141,14 +141,9 @@ def retarget_amc(
     q = np.zeros((t, char.nq))
     clamped: dict[str, int] = {}
     rot, starts, _ = asf_forward_kinematics(skeleton, motion, idx)
-    # root
-    root = motion.values["root"][idx]
-    tpos = np.zeros((t, 3))
-    for col, name in enumerate(skeleton.root_order):
-        if name.startswith("T"):
-            tpos[:, "XYZ".index(name[1])] = root[:, col]
+    # root: its position is the root's start in the file's forward kinematics
     ratio = lay.leg / asf_leg(skeleton)
-    q[:, 0:3] = (tpos * skeleton.length_unit * ratio) @ U.T
+    q[:, 0:3] = (starts["root"] * skeleton.length_unit * ratio) @ U.T
     root_rot = U @ rot["root"] @ U.T
     q[:, 3:7] = matrix_to_quat(root_rot)
     # hinges: a direct copy where the subject's axis frames are the humanoid's
