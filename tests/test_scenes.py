@@ -6,9 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from topoik_robot.audit import ContactAudit, scene_path
+from topoik_robot.audit import ContactAudit
 from topoik_robot.character import Character
 from topoik_robot.curves import object_curves
+from topoik_robot.scenes import scene_path
 
 
 def _model(scene: str) -> mujoco.MjModel:

@@ -18,7 +18,11 @@ import numpy as np
 
 from ._validate import as_poses
 from .errors import ModelError, PoseError, UnknownNameError
-from .scenes import SCENES, scene_path  # noqa: F401  (re-exported)
+from .scenes import scene_path
+
+#: Penetration depth (m) a posture may have and still count as free of penetration: 1 cm.
+#: Every check that means "the audit's tolerance" uses this one value.
+DEFAULT_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True)
@@ -158,7 +162,7 @@ class ContactAudit:
         mujoco.mj_collision(self.model, d)
         return d
 
-    def check(self, pose: np.ndarray, tolerance: float = 0.01) -> AuditReport:
+    def check(self, pose: np.ndarray, tolerance: float = DEFAULT_TOLERANCE) -> AuditReport:
         """Penetrations deeper than ``tolerance`` (m) for one pose."""
         if not (np.isfinite(tolerance) and tolerance >= 0):
             raise PoseError(f"tolerance must be a finite non-negative number, got {tolerance}")
@@ -186,7 +190,7 @@ class ContactAudit:
             ))
         return report
 
-    def check_many(self, poses: np.ndarray, tolerance: float = 0.01) -> MotionAudit:
+    def check_many(self, poses: np.ndarray, tolerance: float = DEFAULT_TOLERANCE) -> MotionAudit:
         """Audit every pose of a motion (T, nq)."""
         q = np.asarray(poses, dtype=float)
         if q.ndim != 2:

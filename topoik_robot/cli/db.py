@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..audit import DEFAULT_TOLERANCE
 from ..errors import DatabaseError
 
 _SOURCE_HELP = ("posture source: default:basic|chair|ladder (regenerate a shipped default "
@@ -141,8 +142,8 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                           description="Size, sources, GLI ranges and the penetration rate "
                                       "(MuJoCo contact audit of the database's scene).")
     info.add_argument("database", help=".npz database path")
-    info.add_argument("--tolerance", type=float, default=0.01,
-                      help="penetration depth tolerance, m (default 0.01)")
+    info.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE,
+                      help=f"penetration depth tolerance, m (default {DEFAULT_TOLERANCE:g})")
     info.add_argument("--audit-max", type=int, default=20000,
                       help="audit at most about this many records (0: all)")
     info.add_argument("--no-audit", action="store_true", help="skip the contact audit")

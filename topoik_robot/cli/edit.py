@@ -10,6 +10,7 @@ import argparse
 import os
 import sys
 
+from ..audit import DEFAULT_TOLERANCE
 from ..scenes import SCENES
 
 _EPILOG = """\
@@ -116,8 +117,8 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                    help="viewer frame rate cap and recording rate (default: 60)")
     p.add_argument("--audit-every", type=int, default=1, metavar="N",
                    help="audit contacts every N frames (default: 1)")
-    p.add_argument("--tolerance", type=float, default=0.01,
-                   help="penetration tolerance in metres (default: 0.01)")
+    p.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE,
+                   help=f"penetration tolerance in metres (default: {DEFAULT_TOLERANCE:g})")
     p.add_argument("--ui", action="store_true", help="show the viewer's side panels")
     p.add_argument("--shadows", action="store_true",
                    help="render shadows (slow with software GL, e.g. under Xvfb)")

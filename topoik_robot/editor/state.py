@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 
 from .._atomic import save_npz
-from ..audit import AuditReport, ContactAudit
+from ..audit import DEFAULT_TOLERANCE, AuditReport, ContactAudit
 from ..character import END_EFFECTORS
 from ..errors import EditorError
 from ..solver import SOLVERS, TopologyIK
@@ -120,7 +120,7 @@ class PostureEditor:
     """
 
     def __init__(self, db: MotionDatabase, scene: str | Path | None = None, *,
-                 method: str = "topology", audit_every: int = 1, tolerance: float = 0.01,
+                 method: str = "topology", audit_every: int = 1, tolerance: float = DEFAULT_TOLERANCE,
                  fps: float = 30.0, pose: np.ndarray | None = None,
                  pinned: Sequence[str] = ("lfoot", "rfoot"), reach_tolerance: float = 0.01,
                  max_undo: int = 100, solver_options: Mapping[str, Any] | None = None) -> None:

@@ -50,8 +50,6 @@ from .support import Support, supported
 LIBRARY_VERSION = "1.1.0"
 #: minimum number of raw postures per kind (paper Table 1: 4539, 1034, 360)
 MIN_COUNTS = {"basic": 4000, "chair": 1000, "ladder": 360}
-#: penetration depth (m) the contact audit of every generated posture allows
-TOLERANCE = 0.01
 #: the modules (below ``motions/``) whose code runs when the library is generated; their
 #: digests are in the shipped databases' provenance
 _GENERATOR_MODULES = ("library.py", "authoring.py", "keyframes.py", "mirror.py", "pose_ik.py",
@@ -139,7 +137,7 @@ def generate(
     for i in progress_bar(range(len(q)), f"library {kind}: auditing", progress, unit="posture"):
         in_range[i] = char.within_ranges(q[i])
         held[i] = in_range[i] and supported(rules[src[i]], support.gaps(q[i]))
-        clean[i] = held[i] and audit.check(q[i], TOLERANCE).ok
+        clean[i] = held[i] and audit.check(q[i]).ok
     if stats is not None:
         stats.update(generated=int(len(q)), dropped=int((~clean).sum()),
                      dropped_range=int((~in_range).sum()),

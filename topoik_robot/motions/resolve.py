@@ -4,7 +4,7 @@ Real mocap retargeted onto the humanoid's body proportions overlaps itself in a 
 (claps, crossed feet, a hand on the hip: the source actor is slimmer than the capsules).
 :class:`ImportResolver` checks each frame with the solver's own contact constraints
 (:class:`topoik_robot.contacts.ContactConstraints`, clearance 0): a frame whose deepest pair
-penetrates by more than :data:`TOLERANCE` (the audit's 1 cm) is projected by
+penetrates by more than the audit's tolerance (1 cm) is projected by
 :func:`topoik_robot.contacts.resolve_contacts` to the nearest penetration-free posture in
 the full joint space, keeping the root, hands and feet closest. With clearance 0 touching
 stays touching: clapping hands end at distance about 0, not pushed apart. A frame that
@@ -29,11 +29,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ..audit import DEFAULT_TOLERANCE
 from ..character import Character
 from ..errors import DatabaseError
 
-#: Penetration depth (m) above which an imported frame is resolved (the audit's tolerance).
-TOLERANCE = 0.01
 #: Largest joint-position displacement (m) a resolution may make; beyond it the frame is
 #: dropped.
 MAX_DISPLACEMENT = 0.05
@@ -62,7 +61,7 @@ class ImportResolver:
     """Resolves imported poses (T, nq) of ``character``; accumulates :class:`ResolveStats`."""
 
     def __init__(self, character: Character, scene: str | Path = "basic", *,
-                 tolerance: float = TOLERANCE, max_displacement: float = MAX_DISPLACEMENT) -> None:
+                 tolerance: float = DEFAULT_TOLERANCE, max_displacement: float = MAX_DISPLACEMENT) -> None:
         from ..contacts import KEEP_DEFAULT, ContactConstraints
 
         self.constraints = ContactConstraints(scene, clearance=0.0)

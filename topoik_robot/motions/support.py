@@ -28,8 +28,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .._resources import data_path
 from ..errors import UnknownNameError
+from ..scenes import scene_path
 
 #: A part rests on a surface when the gap is at most this (m).
 REST_GAP = 0.02
@@ -68,7 +68,7 @@ class Support:
     """Measures :class:`Gaps` of humanoid poses (nq,) in ``models/scene_<kind>.xml``."""
 
     def __init__(self, kind: str) -> None:
-        self.model = mujoco.MjModel.from_xml_path(str(data_path("models", f"scene_{kind}.xml")))
+        self.model = mujoco.MjModel.from_xml_path(str(scene_path(kind)))
         self.data = mujoco.MjData(self.model)
         m = self.model
         names = {m.geom(i).name: i for i in range(m.ngeom)}

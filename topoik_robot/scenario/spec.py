@@ -50,11 +50,10 @@ import numpy as np
 from .._resources import data_path
 from .._toml import TomlChecker, parse_toml
 from .._validate import read_text
+from ..audit import DEFAULT_TOLERANCE
 from ..character import Character
 from ..errors import ScenarioError
 from ..scenes import SCENES
-
-DEFAULT_TOLERANCE = 0.01
 
 _TOP_KEYS = {"name", "description", "scene", "database", "frames", "fps", "tolerance", "hold",
              "start", "solver", "drag", "render"}
