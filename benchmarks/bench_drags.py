@@ -128,7 +128,7 @@ def main() -> int:
                   f"{1e3 * x['mean_target_error_m']:6.2f} mm  stuck (>1 cm) "
                   f"{100 * x['stuck_frame_rate']:5.2f} %  acceleration "
                   f"{1e3 * x['mean_acceleration_m']:5.2f} mm/frame^2", flush=True)
-    write_json(args.out, results)
+    print(f"wrote {write_json(args.out, results)}")
     return 0
 
 

@@ -15,7 +15,6 @@ a fresh process are slower while the allocator settles).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -23,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from topoik_robot._atomic import write_json
 from topoik_robot.gli import GLIPlan
 
 CURVES = [[0, 1, 2, 3, 4, 5, 6], [7, 8, 9, 10, 11], [12, 13, 14, 15, 16],
@@ -139,8 +139,7 @@ def main(argv: list[str] | None = None) -> int:
                 "platform": platform.platform(),
             },
         }
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+        write_json(args.json, result)
         print(f"wrote {args.json}")
     return 0
 

@@ -192,7 +192,7 @@ def main() -> int:
     results["accuracy"] = accuracy(db, held.poses, frames=8)
     print("accuracy (database postures left out, the paper's protocol):")
     results["accuracy_leave_out"] = accuracy_leave_out(db, frames=8)
-    write_json(args.out, results)
+    print(f"wrote {write_json(args.out, results)}")
     return 0
 
 

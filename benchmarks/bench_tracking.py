@@ -243,7 +243,7 @@ def main() -> int:
     for c in per_clip:
         results["per_clip"][c] = {n: {k: v for k, v in summarize([per_clip[c][n]]).items()}
                                   for n in steppers}
-    write_json(args.out, results)
+    print(f"wrote {write_json(args.out, results)}")
     return 0
 
 

@@ -62,11 +62,9 @@ def save_npz(path: str | Path, **arrays: object) -> Path:
 
 
 def write_json(path: str | Path, data: object) -> Path:
-    """Write ``data`` as indented JSON atomically, creating the folder; prints the path."""
+    """Write ``data`` as indented JSON atomically, creating the folder."""
     import json
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, json.dumps(data, indent=2) + "\n")
-    print(f"wrote {path}")
-    return path
+    return atomic_write_text(path, json.dumps(data, indent=2) + "\n")

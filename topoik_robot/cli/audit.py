@@ -19,14 +19,14 @@ DEFAULT_DEMO_DIR = "topoik-demo"
 
 
 def _write_table(out: Path, reports: list[dict[str, Any]]) -> None:
-    from .._atomic import atomic_write_text
+    from .._atomic import atomic_write_text, write_json
     from .._output import check_output_dir
     from ..scenario import table2
 
     check_output_dir(out).mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "table2.md", "# Table 2, reproduced (plus penetration columns)\n\n"
                       + table2(reports, markdown=True) + "\n")
-    atomic_write_text(out / "summary.json", json.dumps({"scenarios": reports}, indent=2) + "\n")
+    write_json(out / "summary.json", {"scenarios": reports})
 
 
 def _run_many(paths: list[Path], out: Path | None, args: argparse.Namespace,

@@ -13,7 +13,6 @@ groups 1-5), and the shell flips the flag back when it consumes the key.
 from __future__ import annotations
 
 import copy
-import json
 import queue
 import sys
 import threading
@@ -25,7 +24,7 @@ from typing import TextIO
 import mujoco
 import numpy as np
 
-from .._atomic import atomic_write_text
+from .._atomic import write_json
 from ..character import END_EFFECTORS
 from ..errors import ViewerError
 from .script import Script, ScriptPlayer
@@ -305,6 +304,4 @@ def _join_viewer_threads(timeout: float = 5.0) -> None:
 
 def write_summary(summary: RunSummary, path: str | Path) -> Path:
     """Write a run summary as JSON atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return atomic_write_text(path, json.dumps(asdict(summary), indent=2) + "\n")
+    return write_json(path, asdict(summary))

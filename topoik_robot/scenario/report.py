@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._atomic import atomic_write_text, save_npz
+from .._atomic import atomic_write_text, save_npz, write_json
 from .._output import staged_dir
 from ..audit import AuditReport
 from ..character import Character
@@ -239,7 +238,7 @@ def _write_outputs(run: ScenarioRun, out: Path, report: dict, pictures: bool,
                 render.save_png(img, out / name)
                 files.append(name)
     report["files"] = files
-    atomic_write_text(out / "report.json", json.dumps(report, indent=2) + "\n")
+    write_json(out / "report.json", report)
     return report
 
 
