@@ -10,6 +10,7 @@ scene object such as the chair or ladder) or ``floor`` (character against a plan
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -99,16 +100,22 @@ class MotionAudit:
     def penetration_rate(self) -> float:
         return self.penetrating_frames / max(len(self.frames), 1)
 
-    def worst_pairs(self, n: int = 5) -> list[tuple[str, int, float]]:
-        """(pair, frames in which it penetrates, max depth), most frequent first."""
+    def worst_pairs(self, n: int = 5, exclude: Sequence[str] = ()
+                    ) -> list[tuple[str, int, float, str]]:
+        """(pair, frames in which it penetrates, max depth (m), kind) of the ``n`` pairs that
+        penetrate in the most frames (the deeper first among equals); kinds in ``exclude``
+        (e.g. ``("floor",)``) are left out."""
         counts: Counter[str] = Counter()
         depth: dict[str, float] = {}
+        kind: dict[str, str] = {}
         for f in self.frames:
-            for pair in {p.pair for p in f.penetrations}:
-                counts[pair] += 1
             for p in f.penetrations:
-                depth[p.pair] = max(depth.get(p.pair, 0.0), p.depth)
-        return [(pair, c, depth[pair]) for pair, c in counts.most_common(n)]
+                if p.kind not in exclude:
+                    depth[p.pair] = max(depth.get(p.pair, 0.0), p.depth)
+                    kind[p.pair] = p.kind
+            counts.update({p.pair for p in f.penetrations if p.kind not in exclude})
+        worst = sorted(counts, key=lambda pair: (-counts[pair], -depth[pair]))[:n]
+        return [(pair, counts[pair], depth[pair], kind[pair]) for pair in worst]
 
 
 class ContactAudit:

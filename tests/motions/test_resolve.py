@@ -35,7 +35,7 @@ def _free_rates(poses: np.ndarray, label: str) -> tuple[float, float]:
     free = 1.0 - ma.penetration_rate
     print(f"\nCMU asfamc {label} ({len(ma.frames)} frames, every 4th): {free:.2%} free of "
           f"self-penetration deeper than 1 cm, {any_free:.2%} of any (floor included)")
-    for pair, count, depth in ma.worst_pairs(8):
+    for pair, count, depth, _ in ma.worst_pairs(8):
         print(f"  {pair:26s} {count:5d} frames  max {depth * 100:.1f} cm")
     return free, any_free
 

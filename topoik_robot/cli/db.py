@@ -100,7 +100,7 @@ def _info(args: argparse.Namespace) -> int:
                 print(f"penetration ({len(ma.frames)} records audited, deeper than "
                       f"{args.tolerance * 100:g} cm): any {ma.penetration_rate:.1%}, "
                       f"self {n_self / max(len(ma.frames), 1):.1%}")
-                for pair, c, depth in ma.worst_pairs(5):
+                for pair, c, depth, _ in ma.worst_pairs(5):
                     print(f"  {pair:28s} {c:5d} records, max {depth * 100:.1f} cm")
             else:
                 print(f"penetration: scene {db.scene} has nq {audit.nq}, not audited")

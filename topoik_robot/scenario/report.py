@@ -18,7 +18,6 @@ import numpy as np
 from .._atomic import atomic_write_text, save_npz, write_json
 from .._output import staged_dir
 from ..audit import AuditReport
-from ..character import Character
 from ..errors import ScenarioError
 from ..render import method_style
 from .run import ScenarioRun, audit_motion, run_scenario
@@ -42,18 +41,6 @@ def method_summary(run: ScenarioRun, method: str) -> dict[str, Any]:
     self_d = np.array([_frame_depths(f, ("self",)) for f in frames])
     obj_d = np.array([_frame_depths(f, ("object",)) for f in frames])
     floor_d = np.array([_frame_depths(f, ("floor",)) for f in frames])
-    counts: dict[str, list] = {}
-    for f in frames:
-        seen = set()
-        for p in f.penetrations:
-            if p.kind == "floor":
-                continue
-            entry = counts.setdefault(p.pair, [0, 0.0, p.kind])
-            entry[1] = max(entry[1], p.depth)
-            if p.pair not in seen:
-                entry[0] += 1
-                seen.add(p.pair)
-    worst = sorted(counts.items(), key=lambda kv: (-kv[1][0], -kv[1][1]))[:5]
     dragged = [d.joint for d in sc.drags]
     drag_err = (np.max(np.stack([r.residuals[j] for j in dragged]), axis=0) if dragged
                 else np.zeros(0))
@@ -71,8 +58,8 @@ def method_summary(run: ScenarioRun, method: str) -> dict[str, Any]:
         "max_depth": float(so.max(initial=0.0)),
         "mean_depth": float(so[pen].mean()) if pen.any() else 0.0,
         "floor_max_depth": float(floor_d.max(initial=0.0)),
-        "worst_pairs": [{"pair": k, "frames": v[0], "max_depth": v[1], "kind": v[2]}
-                        for k, v in worst],
+        "worst_pairs": [{"pair": pair, "frames": n, "max_depth": depth, "kind": kind}
+                        for pair, n, depth, kind in r.audit.worst_pairs(5, exclude=("floor",))],
         "dragged_error_median": _pct(drag_err, 50) if dragged else None,
         "dragged_error_p90": _pct(drag_err, 90) if dragged else None,
         "dragged_error_max": float(drag_err.max()) if dragged else None,
@@ -152,7 +139,7 @@ def picture_camera(run: ScenarioRun, renderer, frames: Sequence[int], base):
 
     from .. import render
 
-    ch = Character()
+    ch = run.character
     model = renderer.model
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in range(model.nbody)]
 

@@ -42,11 +42,15 @@ def load_database(scenario: Scenario):
 
 
 def _start_error(scenario: Scenario, key: str, problem: str) -> ScenarioError:
-    text = ""
-    if scenario.path is not None and scenario.path.is_file():
-        text = scenario.path.read_text(encoding="utf-8")
-    return TomlChecker(text, scenario.path or "<scenario>", ScenarioError).fail(
+    return TomlChecker(scenario.text, scenario.path or "<scenario>", ScenarioError).fail(
         f"start.{key}", problem, "start")
+
+
+def _tolerance(tolerance: float) -> float:
+    """An audit tolerance given on the command line or by a caller (m)."""
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        raise ScenarioError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
+    return float(tolerance)
 
 
 def start_record(scenario: Scenario, db) -> int | None:
@@ -120,6 +124,7 @@ class ScenarioRun:
     pose0: np.ndarray
     targets: dict[str, np.ndarray]
     runs: dict[str, MethodRun]
+    character: Character  # the humanoid the poses are of
     wall_time: float = 0.0
 
 
@@ -182,9 +187,7 @@ def run_scenario(scenario: Scenario, methods: Sequence[str] | None = None, *,
     methods = resolve_methods(methods)
     scenario = scenario.with_frames(frames)
     if tolerance is not None:
-        if not (math.isfinite(tolerance) and tolerance >= 0):
-            raise ScenarioError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
-        scenario = replace(scenario, tolerance=float(tolerance))
+        scenario = replace(scenario, tolerance=_tolerance(tolerance))
     t_start = time.perf_counter()
     db = db if db is not None else load_database(scenario)
     character = db.character
@@ -214,7 +217,7 @@ def run_scenario(scenario: Scenario, methods: Sequence[str] | None = None, *,
                                  fallback=fallback,
                                  audit=audit.check_many(qpos, scenario.tolerance))
     return ScenarioRun(scenario=scenario, db_size=len(db), pose0=pose0, targets=targets,
-                       runs=runs, wall_time=time.perf_counter() - t_start)
+                       runs=runs, character=character, wall_time=time.perf_counter() - t_start)
 
 
 def motion_label(path: str | Path) -> str:
@@ -237,9 +240,7 @@ def audit_motion(path: str | Path, scene: str | Path | None = None, *,
     if scene is None:
         raise MotionError(f"{path}: the file names no scene; give --scene basic, chair, "
                           f"ladder or an MJCF file")
-    tol = DEFAULT_TOLERANCE if tolerance is None else tolerance
-    if not (math.isfinite(tol) and tol >= 0):
-        raise ScenarioError(f"tolerance must be a finite number >= 0, got {tol!r}")
+    tol = _tolerance(DEFAULT_TOLERANCE if tolerance is None else tolerance)
     t_start = time.perf_counter()
     audit = ContactAudit(scene)
     T, nq = motion.qpos.shape
@@ -252,6 +253,6 @@ def audit_motion(path: str | Path, scene: str | Path | None = None, *,
                     fallback=np.zeros(T, dtype=bool),
                     audit=audit.check_many(motion.qpos, float(tol)))
     return ScenarioRun(scenario=sc, db_size=None, pose0=motion.qpos[0], targets={},
-                       runs={label: run}, wall_time=time.perf_counter() - t_start)
+                       runs={label: run}, character=Character(), wall_time=time.perf_counter() - t_start)
 
 

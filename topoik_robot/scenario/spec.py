@@ -106,6 +106,7 @@ class Scenario:
     solver: dict[str, Any] = field(default_factory=dict)
     render: dict[str, Any] = field(default_factory=dict)
     path: Path | None = None
+    text: str = field(default="", repr=False)  # the TOML it was parsed from: errors name lines
 
     @property
     def joints(self) -> list[str]:
@@ -311,6 +312,6 @@ def parse_scenario(text: str, path: str | Path = "<scenario>",
     return Scenario(name=name, scene=scene, database=database, frames=frames, fps=fps,
                     tolerance=tolerance, description=description, hold=hold, drags=drags,
                     start=dict(start), solver=settings, render=dict(render),
-                    path=Path(str(path)))
+                    path=Path(str(path)), text=text)
 
 
