@@ -420,20 +420,16 @@ def cmd_scan(args: argparse.Namespace) -> int:
             # the emulated adapter's latency timer: --latency-ms
             port = MockBus.from_servo_map(
                 smap, latency_ms=MOCK_LATENCY_MS if args.latency_ms is None else args.latency_ms)
-            if smap.power is not None:  # the emulated board powers the servos first
-                port.power_mem[smap.power.address] = smap.power.value
             print(f"scanning the bus emulator holding {smap.name}")
         else:
             port = str(args.port)
         found = scan_bus(port, protocol=protocol, baudrates=bauds, ids=ids,
-                         latency_timer_ms=args.latency_ms)
+                         latency_timer_ms=args.latency_ms,
+                         power=smap.power if smap is not None else None)
         for f in found:
             fw = "" if f.firmware is None else f", firmware {f.firmware}"
             print(f"id {f.id:3d}: {f.model_name} (model {f.model_number}{fw}) at {f.baudrate} baud")
         print(f"{len(found)} servo(s) found")
-        if not found and smap is not None and smap.power is not None and args.port != MOCK_PORT:
-            print(f"note: the servos of {smap.name} get power from id {smap.power.id}; "
-                  f"'topoik servo read' powers them", file=sys.stderr)
         if smap is None or not args.robot:
             return 0 if found else 1
         by_id = {f.id: f for f in found}

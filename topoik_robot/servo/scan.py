@@ -8,7 +8,8 @@ from dataclasses import dataclass
 from .control_table import MODEL_BY_NUMBER
 from .errors import require_sdk
 from .link import COMM_SUCCESS
-from .port import open_port
+from .port import open_port, port_timing
+from .servo_spec import PowerStep
 
 
 @dataclass(frozen=True)
@@ -29,17 +30,25 @@ class FoundServo:
 def scan_bus(port: object, *, protocol: float = 2.0,
              baudrates: Iterable[int] = (2_000_000, 1_000_000, 57_600),
              ids: Iterable[int] | None = None,
-             latency_timer_ms: float | None = None) -> list[FoundServo]:
+             latency_timer_ms: float | None = None,
+             power: PowerStep | None = None) -> list[FoundServo]:
     """Find servos: broadcast ping (Protocol 2.0) or a ping per id (1.0), per baud rate.
 
-    ``port`` is a device path or a bus emulator.
+    ``port`` is a device path or a bus emulator. ``power`` (a map's ``[power]`` step, as
+    :func:`.configure.power_on` runs it) is written first at each baud rate, so servos fed
+    by a power board (the OP3's) answer; a board that does not answer is passed over.
     """
     sdk = require_sdk()
+    _, sleep = port_timing(port)
     found: list[FoundServo] = []
     for baud in baudrates:
         ph = open_port(port, baud, latency_timer_ms)
         pk = sdk.PacketHandler(protocol)
         try:
+            if power is not None:
+                result, _ = pk.write1ByteTxRx(ph, power.id, power.address, power.value)
+                if result == COMM_SUCCESS:
+                    sleep(power.wait_s)
             if protocol == 2.0 and ids is None:
                 data, result = pk.broadcastPing(ph)
                 for sid, (number, fw) in sorted((data or {}).items()):
