@@ -20,6 +20,9 @@ from .._output import check_output_file
 from ..errors import TopoIKError, error_line
 from ..servo.errors import ServoError
 from ..servo.guard import DEFAULT_COLLISION_TOLERANCE
+from ..servo.packets import MAX_ID
+from ..servo.port import SDK_LATENCY_MS
+from ..servo.servo_spec import MAX_RATE_HZ
 
 if TYPE_CHECKING:  # the commands import these when they run
     from ..character import Character
@@ -29,7 +32,6 @@ if TYPE_CHECKING:  # the commands import these when they run
 
 DEFAULT_FPS = 30.0
 MOCK_PORT = "mock"
-MOCK_LATENCY_MS = 16.0  # the FTDI latency timer's default
 
 
 def _port_args(p: argparse.ArgumentParser, mock_faults: bool = False) -> None:
@@ -42,8 +44,8 @@ def _port_args(p: argparse.ArgumentParser, mock_faults: bool = False) -> None:
     p.add_argument("--retries", type=int, default=3, help="attempts per transaction (>= 1)")
     p.add_argument("--latency-ms", type=float, default=None,
                    help="USB latency timer used for packet timeouts (SDK default 16)")
-    p.add_argument("--mock-latency-ms", type=float, default=MOCK_LATENCY_MS,
-                   help=f"with --port mock: emulated USB latency (default {MOCK_LATENCY_MS:g} "
+    p.add_argument("--mock-latency-ms", type=float, default=SDK_LATENCY_MS,
+                   help=f"with --port mock: emulated USB latency (default {SDK_LATENCY_MS:g} "
                         "ms, the FTDI default)")
     if mock_faults:
         p.add_argument("--mock-fault", action="append", default=[], metavar="SPEC",
@@ -134,7 +136,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction) -> None:
                            "2000000, 1000000 and 57600)")
     scan.add_argument("--ids", default=None,
                       help="ids to ping one by one, e.g. 1-20 or 1,3,5 (default: broadcast "
-                           "ping for 2.0, 0-252 for 1.0)")
+                           "ping for 2.0, every id for 1.0)")
     scan.add_argument("--latency-ms", type=float, default=None,
                       help="USB latency timer used for packet timeouts (SDK default 16)")
     scan.set_defaults(func=cmd_scan)
@@ -181,7 +183,7 @@ def _source(humanoid: str | None) -> Character:
     return Character(humanoid) if humanoid else Character()
 
 
-def _parse_ids(text: str) -> list[int]:
+def _parse_ids(text: str, protocol: float) -> list[int]:
     ids: list[int] = []
     for part in text.split(","):
         part = part.strip()
@@ -195,8 +197,9 @@ def _parse_ids(text: str) -> list[int]:
                 ids.append(int(part))
         except ValueError:
             raise ServoError(f"bad --ids {text!r}: use e.g. 1-20 or 1,3,5") from None
-    if not ids or any(not 0 <= i <= 252 for i in ids):
-        raise ServoError(f"bad --ids {text!r}: ids are 0..252")
+    top = MAX_ID[protocol]
+    if not ids or any(not 0 <= i <= top for i in ids):
+        raise ServoError(f"bad --ids {text!r}: ids are 0..{top} in protocol {protocol:g}")
     return ids
 
 
@@ -315,8 +318,8 @@ def cmd_play(args: argparse.Namespace) -> int:
         smap = _load_map(args)
         if not (np.isfinite(args.speed) and args.speed > 0):
             raise ServoError(f"--speed must be positive, got {args.speed}")
-        if args.rate is not None and not (np.isfinite(args.rate) and 0 < args.rate <= 1000):
-            raise ServoError(f"--rate must be in (0, 1000] Hz, got {args.rate:g}")
+        if args.rate is not None and not (np.isfinite(args.rate) and 0 < args.rate <= MAX_RATE_HZ):
+            raise ServoError(f"--rate must be in (0, {MAX_RATE_HZ:g}] Hz, got {args.rate:g}")
         export = (check_output_file(args.export, "--export", new_folder=False)
                   if args.export else None)
         qpos, fps = load_motion(args.motion, args.fps)
@@ -414,12 +417,12 @@ def cmd_scan(args: argparse.Namespace) -> int:
             bauds = [smap.baudrate]
         else:
             bauds = [2_000_000, 1_000_000, 57_600]
-        ids = _parse_ids(args.ids) if args.ids else None
+        ids = _parse_ids(args.ids, protocol) if args.ids else None
         port: MockBus | str
         if smap is not None and args.port == MOCK_PORT:  # (mock always loads a map)
             # the emulated adapter's latency timer: --latency-ms
             port = MockBus.from_servo_map(
-                smap, latency_ms=MOCK_LATENCY_MS if args.latency_ms is None else args.latency_ms)
+                smap, latency_ms=SDK_LATENCY_MS if args.latency_ms is None else args.latency_ms)
             print(f"scanning the bus emulator holding {smap.name}")
         else:
             port = str(args.port)

@@ -310,6 +310,8 @@ SERVO_MODELS: dict[str, ServoModel] = {m.name: m for m in (XM430_W350, AX_12A)}
 MODEL_BY_NUMBER: dict[int, ServoModel] = {m.model_number: m for m in SERVO_MODELS.values()}
 
 #: Hardware error status bits (XM register 70; AX-12A status error bits share these three).
+HW_OVERHEATING = 0x04
+HW_OVERLOAD = 0x20
 HARDWARE_ERROR_BITS = {
     0x01: "input voltage error",
     0x04: "overheating",

@@ -24,7 +24,6 @@ COMM_SUCCESS = 0
 COMM_RX_CORRUPT = -3002  # dynamixel_sdk.robotis_def: a reply arrived with a bad CRC
 NOISE_HINT = ("electrical noise or a wiring problem: check the cable and its connectors, "
               "the bus power supply and the ground")
-P1_HARDWARE_BITS = P.P1_ERR_VOLTAGE | P.P1_ERR_OVERHEAT | P.P1_ERR_OVERLOAD
 
 
 @dataclass
@@ -77,11 +76,11 @@ class ServoLink:
             return False
         if error & P.P1_ERR_CHECKSUM:
             return True
-        if check_alert and error & P1_HARDWARE_BITS:
-            bits = error & P1_HARDWARE_BITS
+        if check_alert and error & P.P1_HARDWARE_BITS:
+            bits = error & P.P1_HARDWARE_BITS
             raise ServoFaultError(f"{self.label(sid)}: hardware error: "
                                   f"{describe_hardware_error(bits)}", sid, bits)
-        refused = error & ~P1_HARDWARE_BITS
+        refused = error & ~P.P1_HARDWARE_BITS
         if refused:
             raise ServoFaultError(f"{self.label(sid)}: {what} refused: "
                                   f"{self.ph.getRxPacketError(refused)}", sid)

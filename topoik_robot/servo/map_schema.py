@@ -23,12 +23,14 @@ from ..errors import ModelError
 from .channels import CHANNEL_INDEX, CHANNELS
 from .control_table import SERVO_MODELS
 from .errors import ServoMapError
+from .packets import MAX_ID
 from .servo_spec import (
     DEFAULT_APPROACH_S,
     DEFAULT_SETTLE_ERROR,
     DEFAULT_TRACKING_ERROR,
     FAULT_ACTIONS,
     FAULT_KINDS,
+    MAX_RATE_HZ,
     PowerStep,
     ServoSpec,
 )
@@ -124,8 +126,8 @@ def parse_map(data: object, *, where: str = "<servo map>", base_dir: Path | None
         raise fail("baudrate", f"{baudrate} is not one the Dynamixel SDK supports "
                    f"({', '.join(map(str, SUPPORTED_BAUDRATES))})")
     rate_hz = float(number("rate_hz", 50.0))
-    if not 0.0 < rate_hz <= 1000.0:
-        raise fail("rate_hz", f"must be in (0, 1000], got {rate_hz}")
+    if not 0.0 < rate_hz <= MAX_RATE_HZ:
+        raise fail("rate_hz", f"must be in (0, {MAX_RATE_HZ:g}], got {rate_hz}")
     temp = float(number("temperature_limit", 70.0))
     if not 0.0 < temp <= 100.0:
         raise fail("temperature_limit", f"must be in (0, 100] degC, got {temp}")
@@ -225,7 +227,7 @@ def _parse_power(chk: TomlChecker[ServoMapError], raw: object,
         return int(chk.number(table[key], f"power.{key}", integer=True, section="power"))
 
     pid = integer("id")
-    if not 0 <= pid <= (252 if protocol == 2.0 else 253):
+    if not 0 <= pid <= MAX_ID[protocol]:
         raise chk.fail("power.id", f"{pid} is not a valid Dynamixel id", "power")
     address, value = integer("address"), integer("value")
     if not 0 <= address <= 0xFFFF:
@@ -277,7 +279,7 @@ def _parse_servo(chk: TomlChecker[ServoMapError], raw: object, i: int, protocol:
         if key not in raw:
             raise fail(key, "missing")
     sid = int(number("id", integer=True))
-    max_id = 252 if protocol == 2.0 else 253
+    max_id = MAX_ID[protocol]
     if not 0 <= sid <= max_id:
         raise fail("id", f"must be in 0..{max_id}, got {sid}")
     model_name = raw["model"]

@@ -48,6 +48,11 @@ P1_ERR_RANGE = 0x08
 P1_ERR_CHECKSUM = 0x10
 P1_ERR_OVERLOAD = 0x20
 P1_ERR_INSTRUCTION = 0x40
+#: The Protocol 1.0 status bits that report the servo's hardware, not the request.
+P1_HARDWARE_BITS = P1_ERR_VOLTAGE | P1_ERR_OVERHEAT | P1_ERR_OVERLOAD
+
+#: The largest servo id of each protocol (254 broadcasts; Protocol 2.0 also keeps 253).
+MAX_ID = {1.0: 253, 2.0: 252}
 
 
 def _crc_table() -> list[int]:

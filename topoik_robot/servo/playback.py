@@ -26,9 +26,9 @@ from .errors import ServoCommError, ServoError, ServoFaultError
 from .guard import PoseGuard
 from .link import NOISE_HINT, LinkCounters
 from .servo_map import ServoMap
+from .servo_spec import MAX_RATE_HZ
 from .trajectory import approach_path, limit_step, resample
 
-MAX_RATE_HZ = 1000.0
 CRC_ERROR_RATE_LIMIT = 0.001  # corrupted replies per transaction that fail a run...
 CRC_ERRORS_TOLERATED = 5  # ...beyond a few (a single glitch is retried and forgotten)
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from .control_table import MODEL_BY_NUMBER
 from .errors import require_sdk
 from .link import COMM_SUCCESS
+from .packets import MAX_ID
 from .port import open_port, port_timing
 from .servo_spec import PowerStep
 
@@ -54,7 +55,7 @@ def scan_bus(port: object, *, protocol: float = 2.0,
                 for sid, (number, fw) in sorted((data or {}).items()):
                     found.append(FoundServo(sid, number, fw, baud))
             else:
-                for sid in (ids if ids is not None else range(0, 253)):
+                for sid in (ids if ids is not None else range(MAX_ID[protocol] + 1)):
                     number, result, _ = pk.ping(ph, sid)
                     if result == COMM_SUCCESS:
                         found.append(FoundServo(sid, number, None, baud))

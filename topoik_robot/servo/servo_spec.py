@@ -11,6 +11,9 @@ from dataclasses import dataclass
 
 from .control_table import ServoModel
 
+#: The fastest control rate a servo map or a playback may ask for (Hz).
+MAX_RATE_HZ = 1000.0
+
 DEFAULT_TRACKING_ERROR = 0.3  # rad (17 deg, 196 ticks of an XM430)
 DEFAULT_APPROACH_S = 4.0  # ROBOTIS-OP3 op3_base_module/data/ini_pose.yaml: mov_time 4.0
 DEFAULT_SETTLE_ERROR = 0.01  # rad (0.6 deg, 7 XM430 ticks) left when a motion has ended

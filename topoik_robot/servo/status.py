@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 from .control_table import describe_hardware_error
 from .errors import ServoFaultError
-from .link import P1_HARDWARE_BITS, ServoLink
+from .link import ServoLink
+from .packets import P1_HARDWARE_BITS
 from .sync import read_role_all
 
 

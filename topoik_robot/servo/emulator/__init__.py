@@ -17,10 +17,10 @@ The driver never imports this package: it recognizes a bus by its ``port_handler
 from __future__ import annotations
 
 from ..errors import MockBusError
-from .bus import FTDI_LATENCY_MS, MockBus
+from .bus import MockBus
 from .clock import SimClock, wall_clock
 from .sdk import MockSerial, mock_port_handler_class
 from .servo import GoalWrite, MockServo
 
-__all__ = ["FTDI_LATENCY_MS", "GoalWrite", "MockBus", "MockBusError", "MockSerial",
+__all__ = ["GoalWrite", "MockBus", "MockBusError", "MockSerial",
            "MockServo", "SimClock", "mock_port_handler_class", "wall_clock"]

@@ -34,8 +34,9 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from .. import packets as P
-from ..control_table import SERVO_MODELS, ServoModel
+from ..control_table import HW_OVERHEATING, SERVO_MODELS, ServoModel
 from ..errors import MockBusError
+from ..port import SDK_LATENCY_MS
 from ..servo_map import ServoMap
 from . import protocol1, protocol2
 from .clock import SimClock
@@ -43,15 +44,13 @@ from .request import Request
 from .sdk import MockSerial, mock_port_handler_class
 from .servo import GoalWrite, MockServo
 
-FTDI_LATENCY_MS = 16.0  # the FTDI latency timer's default (and dynamixel_sdk's LATENCY_TIMER)
-
 
 class MockBus:
     """A Dynamixel bus with emulated servos. See the module docstring."""
 
     def __init__(self, protocol: float = 2.0, baudrate: int = 1_000_000,
                  clock: Callable[[], float] | None = None, *, wire_time: bool = True,
-                 poll_dt: float = 1e-4, latency_ms: float = FTDI_LATENCY_MS) -> None:
+                 poll_dt: float = 1e-4, latency_ms: float = SDK_LATENCY_MS) -> None:
         if protocol not in (1.0, 2.0):
             raise MockBusError(f"protocol must be 1.0 or 2.0, got {protocol}")
         if not latency_ms >= 0:
@@ -315,7 +314,7 @@ class MockBus:
         s = self.servo(dxl_id)
         s._set("present_temperature", int(celsius))
         if celsius > s.get("temperature_limit"):
-            s.hardware_error = s.hardware_error | 0x04
+            s.hardware_error = s.hardware_error | HW_OVERHEATING
 
     def disconnect(self, dxl_id: int, at: float | None = None) -> None:
         """The servo goes silent now, or once the simulated clock reaches ``at`` seconds."""

@@ -18,14 +18,13 @@ P1_ERROR_BITS = {P.ERR_DATA_RANGE: P.P1_ERR_RANGE, P.ERR_DATA_LENGTH: P.P1_ERR_R
                  P.ERR_ACCESS: P.P1_ERR_RANGE, P.ERR_DATA_LIMIT: P.P1_ERR_ANGLE_LIMIT,
                  P.ERR_INSTRUCTION: P.P1_ERR_INSTRUCTION, P.ERR_CRC: P.P1_ERR_CHECKSUM,
                  P.ERR_RESULT_FAIL: P.P1_ERR_RANGE}
-_ALARM_BITS = P.P1_ERR_VOLTAGE | P.P1_ERR_OVERHEAT | P.P1_ERR_OVERLOAD
 
 
 def status(req: Request, servo: MockServo, error: int, params: bytes = b"") -> None:
     level = servo.get("status_return_level")
     if req.inst != P.INST_PING and (level == 0 or (level == 1 and req.inst != P.INST_READ)):
         return
-    bits = P1_ERROR_BITS.get(error, 0) | (servo.hardware_error & _ALARM_BITS)
+    bits = P1_ERROR_BITS.get(error, 0) | (servo.hardware_error & P.P1_HARDWARE_BITS)
     req.bus.send(servo, P.build_packet1(servo.id, bits, params))
 
 

@@ -12,11 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .. import packets as P
-from ..control_table import Item, ServoModel, baud_code, baud_of
+from ..control_table import HW_OVERLOAD, Item, ServoModel, baud_code, baud_of
 
 BLOCKED_OVERLOAD_S = 1.0  # a blocked servo pushing this long...
 BLOCKED_OVERLOAD_TICKS = 100  # ...this far from its goal (~9 deg) raises its overload error
-OVERLOAD_BIT = 0x20  # XM430 Hardware Error Status bit 5: overload
 
 
 @dataclass
@@ -136,7 +135,7 @@ class MockServo:
             elif self.pushing_since is None:
                 self.pushing_since = t
             elif t - self.pushing_since > BLOCKED_OVERLOAD_S:
-                self.hardware_error = self.hardware_error | OVERLOAD_BIT
+                self.hardware_error = self.hardware_error | HW_OVERLOAD
             dt = 0.0
         if self.torque and dt > 0:
             step = self._speed_ticks() * dt
