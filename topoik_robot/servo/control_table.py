@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from ..errors import ServoError, UnknownNameError
 
@@ -75,11 +76,15 @@ class ServoModel:
                 f"protocol={self.protocol})")
 
     # ------------------------------------------------------------------ table
+    @cached_property
+    def _by_name(self) -> dict[str, Item]:
+        return {it.name: it for it in self.items}
+
     def item(self, name: str) -> Item:
-        for it in self.items:
-            if it.name == name:
-                return it
-        raise UnknownNameError(f"{self.name} has no control-table item {name!r}")
+        try:  # called for every register access of the driver and the emulator
+            return self._by_name[name]
+        except KeyError:
+            raise UnknownNameError(f"{self.name} has no control-table item {name!r}") from None
 
     def role(self, role: str) -> Item | None:
         """The item that plays a driver role (``goal``, ``present``, ``torque``, ...)."""

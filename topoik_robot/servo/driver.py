@@ -55,7 +55,6 @@ from .playback import (
     PlaybackReport,
     StreamIO,
     check_rate,
-    cycle_time_estimate,
     make_plan,
     run_stream,
     stream_frames,
@@ -346,10 +345,6 @@ class DynamixelDriver:
     def bus_latency_ms(self) -> float:
         """USB latency (ms) a read waits: the emulator's, the adapter's, or the SDK default."""
         return bus_latency_ms(self.port, self.latency_timer_ms)
-
-    def cycle_time_estimate(self) -> float:
-        """Seconds of one stream cycle on the wire: goal sync write, position sync read."""
-        return cycle_time_estimate(self.map, self.baudrate, self.bus_latency_ms())
 
     @_guarded
     def plan(self, angles: np.ndarray, fps: float, *, rate_hz: float | None = None,

@@ -68,9 +68,6 @@ class ServoSpec:
     def clamp_ticks(self, ticks: int) -> int:
         return min(max(int(ticks), self.min_tick), self.max_tick)
 
-    def channel_to_angle(self, value: float) -> float:
-        return self.sign * value + self.offset
-
 
 @dataclass(frozen=True)
 class PowerStep:
