@@ -14,7 +14,8 @@ import pytest
 
 from topoik_robot import Character, MotionDatabase
 from topoik_robot._resources import data_path
-from topoik_robot.cli.servo import add_subcommands, load_motion
+from topoik_robot.cli import main as topoik
+from topoik_robot.cli.servo import load_motion
 from topoik_robot.errors import TopoIKError
 from topoik_robot.servo import MockBus, ServoMap
 
@@ -23,10 +24,7 @@ SMAP = ServoMap.load()
 
 
 def run(argv, capsys):
-    parser = argparse.ArgumentParser(prog="topoik")
-    add_subcommands(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(argv)
-    code = args.func(args)
+    code = topoik(argv)
     out = capsys.readouterr()
     return code, out.out, out.err
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._output import check_output_file
-from ..errors import TopoIKError, error_line
+from ..errors import error_line
 from ..servo.errors import ServoError
 from ..servo.guard import DEFAULT_COLLISION_TOLERANCE
 from ..servo.packets import MAX_ID
@@ -292,17 +292,14 @@ class _Session:
 
 def _on_bus(args: argparse.Namespace, body: Callable[[_Session], int | None],
             finish: Callable[[DynamixelDriver], None] | None = None) -> int:
-    """Run ``body(session)``: one error line on failure, the driver always closed, then
-    ``finish(driver)``. Returns ``body``'s exit code (0 when it returns None)."""
+    """Run ``body(session)`` with the driver always closed, then ``finish(driver)``. Returns
+    ``body``'s exit code (0 when it returns None); errors go to the main command."""
     session = _Session(args)
     try:
         return body(session) or 0
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # the main command's handler would not say what was done
         print("interrupted: torque off", file=sys.stderr)
         return 130
-    except TopoIKError as exc:
-        _err(exc)
-        return 1
     finally:
         if session.drv is not None:
             session.drv.close()
@@ -408,51 +405,45 @@ def cmd_scan(args: argparse.Namespace) -> int:
     from ..servo.scan import scan_bus
     from ..servo.servo_map import ServoMap
 
-    try:
-        smap = ServoMap.load(args.robot) if (args.robot or args.port == MOCK_PORT) else None
-        protocol = args.protocol or (smap.protocol if smap else 2.0)
-        if args.baud:
-            bauds = args.baud
-        elif smap is not None:
-            bauds = [smap.baudrate]
-        else:
-            bauds = [2_000_000, 1_000_000, 57_600]
-        ids = _parse_ids(args.ids, protocol) if args.ids else None
-        port: MockBus | str
-        if smap is not None and args.port == MOCK_PORT:  # (mock always loads a map)
-            # the emulated adapter's latency timer: --latency-ms
-            port = MockBus.from_servo_map(
-                smap, latency_ms=SDK_LATENCY_MS if args.latency_ms is None else args.latency_ms)
-            print(f"scanning the bus emulator holding {smap.name}")
-        else:
-            port = str(args.port)
-        found = scan_bus(port, protocol=protocol, baudrates=bauds, ids=ids,
-                         latency_timer_ms=args.latency_ms,
-                         power=smap.power if smap is not None else None)
-        for f in found:
-            fw = "" if f.firmware is None else f", firmware {f.firmware}"
-            print(f"id {f.id:3d}: {f.model_name} (model {f.model_number}{fw}) at {f.baudrate} baud")
-        print(f"{len(found)} servo(s) found")
-        if smap is None or not args.robot:
-            return 0 if found else 1
-        by_id = {f.id: f for f in found}
-        problems = []
-        for s in smap.servos:
-            seen = by_id.get(s.id)
-            if seen is None:
-                problems.append(f"{s.label}: missing")
-            elif seen.model_number != s.model.model_number:
-                problems.append(f"{s.label}: found {seen.model_name}, expected {s.model.name}")
-        extra = sorted(set(by_id) - set(smap.ids))
-        if extra:
-            print(f"not in the map: ids {', '.join(map(str, extra))}")
-        for p in problems:
-            print(p, file=sys.stderr)
-        if not problems:
-            print(f"all {len(smap)} servos of {smap.name} present")
-        return 1 if problems else 0
-    except KeyboardInterrupt:
-        return 130
-    except (TopoIKError, ServoError) as exc:
-        _err(exc)
-        return 1
+    smap = ServoMap.load(args.robot) if (args.robot or args.port == MOCK_PORT) else None
+    protocol = args.protocol or (smap.protocol if smap else 2.0)
+    if args.baud:
+        bauds = args.baud
+    elif smap is not None:
+        bauds = [smap.baudrate]
+    else:
+        bauds = [2_000_000, 1_000_000, 57_600]
+    ids = _parse_ids(args.ids, protocol) if args.ids else None
+    port: MockBus | str
+    if smap is not None and args.port == MOCK_PORT:  # (mock always loads a map)
+        # the emulated adapter's latency timer: --latency-ms
+        port = MockBus.from_servo_map(
+            smap, latency_ms=SDK_LATENCY_MS if args.latency_ms is None else args.latency_ms)
+        print(f"scanning the bus emulator holding {smap.name}")
+    else:
+        port = str(args.port)
+    found = scan_bus(port, protocol=protocol, baudrates=bauds, ids=ids,
+                     latency_timer_ms=args.latency_ms,
+                     power=smap.power if smap is not None else None)
+    for f in found:
+        fw = "" if f.firmware is None else f", firmware {f.firmware}"
+        print(f"id {f.id:3d}: {f.model_name} (model {f.model_number}{fw}) at {f.baudrate} baud")
+    print(f"{len(found)} servo(s) found")
+    if smap is None or not args.robot:
+        return 0 if found else 1
+    by_id = {f.id: f for f in found}
+    problems = []
+    for s in smap.servos:
+        seen = by_id.get(s.id)
+        if seen is None:
+            problems.append(f"{s.label}: missing")
+        elif seen.model_number != s.model.model_number:
+            problems.append(f"{s.label}: found {seen.model_name}, expected {s.model.name}")
+    extra = sorted(set(by_id) - set(smap.ids))
+    if extra:
+        print(f"not in the map: ids {', '.join(map(str, extra))}")
+    for p in problems:
+        print(p, file=sys.stderr)
+    if not problems:
+        print(f"all {len(smap)} servos of {smap.name} present")
+    return 1 if problems else 0
