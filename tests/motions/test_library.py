@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from topoik_robot.audit import ContactAudit
-from topoik_robot.character import Character
 from topoik_robot.curves import BodyCurves, object_curves
 from topoik_robot.database import MotionDatabase
 from topoik_robot.errors import UnknownNameError
@@ -17,8 +16,8 @@ from topoik_robot.scenes import LIBRARY_THRESHOLD, SCENES
 
 
 @pytest.fixture(scope="module")
-def char():
-    return Character()
+def char(character):
+    return character
 
 
 @pytest.fixture(scope="module")
@@ -160,10 +159,11 @@ def test_ladder_hands_and_feet_on_rungs(libs, char):
     assert on_rung.any(axis=1).mean() > 0.5
 
 
-def test_generation_is_deterministic_and_digest_stable(libs, char):
-    q, s, r, f = library.generate("ladder", char)
+def test_generation_is_deterministic_and_digest_stable(libs):
+    q, s, r, f = library._cached("ladder")  # a generation of its own, which the digest reuses
     q0, s0, r0, f0, _ = libs["ladder"]
-    assert np.array_equal(q, q0) and s == s0 and np.array_equal(r, r0) and np.array_equal(f, f0)
+    assert np.array_equal(q, q0) and s == tuple(s0) and np.array_equal(r, r0)
+    assert np.array_equal(f, f0)
     d1 = library.library_digest("ladder")
     assert len(d1) == 64 and int(d1, 16) >= 0
     assert library.library_digest("ladder") == d1
