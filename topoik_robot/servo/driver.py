@@ -355,7 +355,7 @@ class DynamixelDriver:
         self._need_open()
         frames = stream_frames(angles, self.map)
         rate = check_rate(self.map, rate_hz, self.baudrate, self.bus_latency_ms())
-        return make_plan(self.map, self.guard, frames, fps, rate, self.read_ticks, approach_s)
+        return make_plan(self.map, self.guard, frames, fps, rate, self.read_ticks(), approach_s)
 
     @_guarded
     def play(self, angles: np.ndarray, fps: float, *, rate_hz: float | None = None,

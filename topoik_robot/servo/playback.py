@@ -140,16 +140,15 @@ def stream_frames(angles: np.ndarray, servo_map: ServoMap) -> np.ndarray:
 
 
 def make_plan(servo_map: ServoMap, guard: PoseGuard, frames: np.ndarray, fps: float,
-              rate: float, read_present: Callable[[], Mapping[int, int]],
+              rate: float, present: Mapping[int, int],
               approach_s: float | None = None) -> Plan:
     """Plan and check frames (T, S) at ``fps`` for a stream at ``rate`` Hz.
 
-    ``read_present`` reads the present ticks; the approach from there to frame 0 takes
+    ``present``: the servos' present ticks by id; the approach from there to frame 0 takes
     ``approach_s`` seconds (default the map's). Every sample passes ``guard``.
     """
     targets_raw = resample(frames, fps, rate)
     targets = servo_map.clamp(targets_raw)
-    present = read_present()
     here = servo_map.clamp(servo_map.from_ticks(present[s.id] for s in servo_map.servos))
     duration = servo_map.approach_s if approach_s is None else float(approach_s)
     if not (math.isfinite(duration) and duration >= 0):
