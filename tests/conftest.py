@@ -16,6 +16,29 @@ REPO = Path(__file__).resolve().parents[1]
 CMU = _cmu_dir()
 
 
+def op3_map_data() -> dict:
+    """The shipped OP3 servo map (hardware/op3.toml) as parsed TOML, to mutate in a test."""
+    import tomllib
+
+    from topoik_robot._resources import data_path
+
+    return tomllib.loads(data_path("hardware", "op3.toml").read_text())
+
+
+def op3_map_from(data: dict):
+    """A ServoMap from (mutated) OP3 map data, named "test.toml" in errors."""
+    from topoik_robot._resources import data_path
+    from topoik_robot.servo import ServoMap
+
+    return ServoMap.from_dict(data, where="test.toml", base_dir=data_path("hardware"))
+
+
+def angle_between_deg(a, b) -> float:
+    """Angle (degrees) between two vectors."""
+    a, b = np.asarray(a) / np.linalg.norm(a), np.asarray(b) / np.linalg.norm(b)
+    return float(np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))))
+
+
 @pytest.fixture(scope="session")
 def character():
     from topoik_robot import Character

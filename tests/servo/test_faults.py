@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import op3_map_data
 
 from topoik_robot.servo import (
     DynamixelDriver,
@@ -150,7 +151,7 @@ def test_tracking_error_holds_the_pose_then_torque_stays_on():
 
 
 def test_torque_off_policy_and_critical_faults_drop_torque():
-    smap = ServoMap.from_dict({**_op3_dict(), "faults": {"tracking": "torque_off"}},
+    smap = ServoMap.from_dict({**op3_map_data(), "faults": {"tracking": "torque_off"}},
                               base_dir=SMAP.path.parent)
     bus = MockBus.from_servo_map(smap, latency_ms=0)
     frames = np.repeat(HANG[None], 60, axis=0)
@@ -168,11 +169,6 @@ def test_torque_off_policy_and_critical_faults_drop_torque():
             drv.play(np.repeat(HANG[None], 30, axis=0), fps=30.0, approach_s=0.0)
     assert info.value.critical and not any(s.torque for s in bus.servos)
 
-
-def _op3_dict() -> dict:
-    import tomllib
-
-    return tomllib.loads(SMAP.path.read_text())
 
 
 def test_persistent_crc_errors_are_reported_as_noise():
@@ -208,7 +204,7 @@ def test_a_late_reply_is_held_through_or_fatal_by_policy():
         bus.drop_replies(7, 1)  # one status packet lost: the sync read is retried
         rep = drv.stream(plan)
     assert rep.settled and rep.late_replies == 1  # policy "hold": the stream went on
-    smap = ServoMap.from_dict({**_op3_dict(), "faults": {"late_reply": "torque_off"}},
+    smap = ServoMap.from_dict({**op3_map_data(), "faults": {"late_reply": "torque_off"}},
                               base_dir=SMAP.path.parent)
     bus = MockBus.from_servo_map(smap, latency_ms=0)
     with pytest.raises(ServoCommError, match="late"):

@@ -3,28 +3,19 @@ the key (``servo[4].min``) and, for a servo, its id and joint."""
 
 from __future__ import annotations
 
-import tomllib
-
 import pytest
+from conftest import op3_map_data, op3_map_from
 
 from topoik_robot._resources import data_path
 from topoik_robot.errors import ServoError
 from topoik_robot.servo import ServoMap, ServoMapError
 
 
-def op3_dict() -> dict:
-    return tomllib.loads(data_path("hardware", "op3.toml").read_text())
-
-
-def load(data: dict) -> ServoMap:
-    return ServoMap.from_dict(data, where="test.toml", base_dir=data_path("hardware"))
-
-
 def bad(mutate, *needles):
-    data = op3_dict()
+    data = op3_map_data()
     mutate(data)
     with pytest.raises(ServoMapError) as info:
-        load(data)
+        op3_map_from(data)
     msg = str(info.value)
     for n in needles:
         assert n in msg, msg

@@ -7,6 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from conftest import angle_between_deg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -27,11 +28,6 @@ DOWN = np.array([0.0, 0.0, -1.0])
 angle = st.floats(-1.4, 1.4)
 
 
-def deg_between(a, b) -> float:
-    a, b = np.asarray(a) / np.linalg.norm(a), np.asarray(b) / np.linalg.norm(b)
-    return math.degrees(math.acos(np.clip(a @ b, -1.0, 1.0)))
-
-
 def leg_geometry(psi, phi, theta, knee, beta, gamma):
     """Thigh, shin and foot frame of the canonical leg chain Rz Rx Ry | Ry | Ry Rx."""
     R = rot_z(psi) @ rot_x(phi) @ rot_y(theta)
@@ -48,7 +44,7 @@ def test_arm_round_trip(pitch, roll, elbow, side):
     p, r, e = solve_arm(u, f, side)
     assert abs(p) <= math.pi / 2 + 1e-9
     u2, f2 = arm_directions(p, r, e, side)
-    assert deg_between(u2, u) < 1e-4 and deg_between(f2, f) < 1e-4
+    assert angle_between_deg(u2, u) < 1e-4 and angle_between_deg(f2, f) < 1e-4
 
 
 def test_forearm_swung_forward_tilts_the_arm_instead_of_folding_it_inward():
@@ -125,9 +121,9 @@ def test_op3_map_signs_and_mjcf_axes_reproduce_synthetic_geometry(a, bends):
     for s in "rl":
         for bone in ("upper", "thigh", "shin"):
             # 0.1 deg: the URDF's 0.1 mm offsets (e.g. r_el at z -0.0001)
-            assert deg_between(got[f"{s}{bone}"], want[f"{s}{bone}"]) < 0.1, (s, bone)
+            assert angle_between_deg(got[f"{s}{bone}"], want[f"{s}{bone}"]) < 0.1, (s, bone)
         assert np.allclose(got[f"{s}foot"], want[f"{s}foot"], atol=1e-6)
-    assert deg_between(got["head"][:, 0], h) < 1e-3
+    assert angle_between_deg(got["head"][:, 0], h) < 1e-3
 
 
 def test_elbow_bends_toward_the_midline_on_both_sides():
@@ -181,7 +177,7 @@ def test_humanoid_poses_retarget_to_matching_servo_directions():
             src[f"{s}upper"] = u - (u @ normal) * normal
         for bone, needs in CHAINS.items():
             if set(needs) <= inside and np.linalg.norm(src[bone]) > 0.2:  # OP3 ranges allow
-                assert deg_between(got[bone], src[bone]) < 3.0, bone
+                assert angle_between_deg(got[bone], src[bone]) < 3.0, bone
                 checked += 1
     assert checked > 300
 

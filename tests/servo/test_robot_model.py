@@ -3,12 +3,12 @@ pose, and a collision model that catches real self-contact and excludes only tou
 
 from __future__ import annotations
 
-import math
 import re
 
 import mujoco
 import numpy as np
 import pytest
+from conftest import angle_between_deg
 
 from topoik_robot import audit
 from topoik_robot._resources import data_path
@@ -18,11 +18,6 @@ from topoik_robot.servo.channels import CHANNELS
 SMAP = ServoMap.load()
 ROBOT = ServoHumanoid()
 DOWN = np.array([0.0, 0.0, -1.0])
-
-
-def deg_between(a, b) -> float:
-    a, b = np.asarray(a) / np.linalg.norm(a), np.asarray(b) / np.linalg.norm(b)
-    return math.degrees(math.acos(np.clip(a @ b, -1.0, 1.0)))
 
 
 AXES = {"r_sho_pitch": (0, -1, 0), "l_sho_pitch": (0, 1, 0), "r_sho_roll": (-1, 0, 0),
@@ -52,12 +47,12 @@ def test_the_model_zero_pose_is_the_op3s_arms_out_sideways():
         return d.xpos[mujoco.mj_name2id(ROBOT.model, mujoco.mjtObj.mjOBJ_BODY, b)].copy()
     for s, k in (("r", -1), ("l", 1)):
         v = pos(f"{s}_el_link") - pos(f"{s}_sho_roll_link")
-        assert deg_between(v, (0, k, 0)) < 0.5
+        assert angle_between_deg(v, (0, k, 0)) < 0.5
     q = ROBOT.qpos_from_map(SMAP, SMAP.angles_from_channels(np.zeros(len(CHANNELS))))
     d = ROBOT.kinematics(q)
     for s in "rl":
         v = pos(f"{s}_el_link") - pos(f"{s}_sho_roll_link")
-        assert deg_between(v, DOWN) < 0.5
+        assert angle_between_deg(v, DOWN) < 0.5
 
 
 @pytest.mark.parametrize("joints", [

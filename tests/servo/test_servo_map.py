@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 
 import numpy as np
 import pytest
+from conftest import op3_map_data, op3_map_from
 
 from topoik_robot._resources import data_path
 from topoik_robot.errors import ServoError
@@ -19,14 +19,6 @@ OP3_IDS = {1: "r_sho_pitch", 2: "l_sho_pitch", 3: "r_sho_roll", 4: "l_sho_roll",
            11: "r_hip_pitch", 12: "l_hip_pitch", 13: "r_knee", 14: "l_knee",
            15: "r_ank_pitch", 16: "l_ank_pitch", 17: "r_ank_roll", 18: "l_ank_roll",
            19: "head_pan", 20: "head_tilt"}
-
-
-def op3_dict() -> dict:
-    return tomllib.loads(data_path("hardware", "op3.toml").read_text())
-
-
-def load(data: dict) -> ServoMap:
-    return ServoMap.from_dict(data, where="test.toml", base_dir=data_path("hardware"))
 
 
 def test_op3_map():
@@ -74,9 +66,9 @@ def test_tick_conversion():
 
 
 def test_channels_to_angles_sign_offset_clamp():
-    data = op3_dict()
+    data = op3_map_data()
     data["servo"][0]["offset"] = 0.1
-    m = load(data)
+    m = op3_map_from(data)
     ch = np.zeros(len(CHANNELS))
     ch[CHANNELS.index("rshoulder.pitch")] = 0.5
     ch[CHANNELS.index("lshoulder.pitch")] = 0.5
@@ -89,10 +81,10 @@ def test_channels_to_angles_sign_offset_clamp():
 
 
 def test_map_roundtrip_copy_is_independent():
-    data = op3_dict()
-    a = load(copy.deepcopy(data))
+    data = op3_map_data()
+    a = op3_map_from(copy.deepcopy(data))
     data["servo"][0]["sign"] = -1
-    assert load(data).by_id(1).sign == -1 and a.by_id(1).sign == 1
+    assert op3_map_from(data).by_id(1).sign == -1 and a.by_id(1).sign == 1
 
 
 def test_labels_and_required_roles():
