@@ -33,6 +33,14 @@ def op3_map_from(data: dict):
     return ServoMap.from_dict(data, where="test.toml", base_dir=data_path("hardware"))
 
 
+def with_degrees(character, pose, **degrees) -> np.ndarray:
+    """A copy of ``pose`` with the named hinges set (degrees)."""
+    q = np.array(pose, dtype=float)
+    for name, deg in degrees.items():
+        q[character.hinge_qpos[character.joint_index(name)]] = np.deg2rad(deg)
+    return q
+
+
 def angle_between_deg(a, b) -> float:
     """Angle (degrees) between two vectors."""
     a, b = np.asarray(a) / np.linalg.norm(a), np.asarray(b) / np.linalg.norm(b)

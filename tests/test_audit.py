@@ -3,6 +3,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import with_degrees
 
 from topoik_robot import ContactAudit
 from topoik_robot.errors import PoseError, UnknownNameError
@@ -13,13 +14,6 @@ def audit():
     return ContactAudit("basic")
 
 
-def _set(character, pose, **deg):
-    q = pose.copy()
-    for name, v in deg.items():
-        q[character.hinge_qpos[character.joint_index(name)]] = np.deg2rad(v)
-    return q
-
-
 def test_rest_and_standing_are_penetration_free(audit, character):
     for pose in (character.place_on_floor(character.default_pose()), character.standing_pose()):
         report = audit.check(pose, tolerance=0.001)
@@ -28,7 +22,7 @@ def test_rest_and_standing_are_penetration_free(audit, character):
 
 def test_self_penetration_is_reported_with_names_and_depth(audit, character):
     # Both thighs swung inward through each other.
-    pose = _set(character, character.standing_pose(), lfemur_rz=-45, rfemur_rz=45)
+    pose = with_degrees(character, character.standing_pose(), lfemur_rz=-45, rfemur_rz=45)
     report = audit.check(pose)
     assert not report.ok
     assert {p.kind for p in report.penetrations} == {"self"}

@@ -8,6 +8,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 import pytest
+from conftest import with_degrees
 
 from topoik_robot import render
 from topoik_robot.audit import ContactAudit
@@ -27,10 +28,7 @@ def setup():
 
 
 def _crossed_legs(ch: Character) -> np.ndarray:
-    q = ch.standing_pose()
-    for name, deg in (("lfemur_rz", -30.0), ("rfemur_rz", 30.0)):
-        q[ch.hinge_qpos[ch.joint_index(name)]] = np.deg2rad(deg)
-    return q
+    return with_degrees(ch, ch.standing_pose(), lfemur_rz=-30.0, rfemur_rz=30.0)
 
 
 def test_penetrating_bodies_are_red_where_they_are(setup):
@@ -92,9 +90,8 @@ def test_projection_lands_on_the_part(setup):
 
 def test_camera_is_chosen_to_show_a_hand_behind_the_back(setup):
     ch, audit, rdr = setup
-    q = ch.standing_pose()
-    for name, deg in (("rhumerus_rx", 40.0), ("rradius_rx", 100.0)):  # hand behind the back
-        q[ch.hinge_qpos[ch.joint_index(name)]] = np.deg2rad(deg)
+    q = with_degrees(ch, ch.standing_pose(), rhumerus_rx=40.0, rradius_rx=100.0)  # hand behind
+
     hand = render.Interest(ch.site_position(q, "rhand"), frozenset({"rhand", "rwrist"}))
     cam = render.choose_camera(rdr, [(q, [hand])], render.Camera(azimuth=0.0))
     saved = rdr.camera

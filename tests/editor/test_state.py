@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from conftest import with_degrees
 
 from topoik_robot._atomic import save_npz
 from topoik_robot.audit import ContactAudit
@@ -92,10 +93,7 @@ def test_method_switch(editor):
 def test_colliding_bodies_turn_red(editor):
     # Force a self-penetration: cross the thighs (and the hands) by swinging the legs in.
     ch = editor.character
-    q = editor.pose.copy()
-    for name, deg in (("lfemur_rz", 40.0), ("rfemur_rz", -40.0)):
-        q[ch.hinge_qpos[ch.joint_index(name)]] = np.deg2rad(deg)
-    editor.pose = q
+    editor.pose = with_degrees(ch, editor.pose, lfemur_rz=40.0, rfemur_rz=-40.0)
     editor.set_pinned("lfoot", False)
     editor.set_pinned("rfoot", False)  # no targets: the solver leaves the pose alone
     info = editor.step()
