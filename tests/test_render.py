@@ -91,7 +91,6 @@ def test_projection_lands_on_the_part(setup):
 def test_camera_is_chosen_to_show_a_hand_behind_the_back(setup):
     ch, audit, rdr = setup
     q = with_degrees(ch, ch.standing_pose(), rhumerus_rx=40.0, rradius_rx=100.0)  # hand behind
-
     hand = render.Interest(ch.site_position(q, "rhand"), frozenset({"rhand", "rwrist"}))
     cam = render.choose_camera(rdr, [(q, [hand])], render.Camera(azimuth=0.0))
     saved = rdr.camera
