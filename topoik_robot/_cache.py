@@ -3,13 +3,15 @@
 Only work that is slow and repeated with the same inputs is cached: loading a shipped
 database (seconds), generating a keyframe library, a GLI plan (its index tables), an
 MJCF's joint ranges, a character's retargeting layout, and the Dynamixel SDK's port classes
-(built on first use, as the SDK is optional). Every cache is made here, so all of
-them are listed in one registry and :func:`clear_caches` empties them all (tests use it, and
+(built on first use, as the SDK is optional). Every module-level cache is made here (an
+object may still keep what it derived, e.g. a refinement per setting), so all of them are
+listed in one registry and :func:`clear_caches` empties them all (tests use it, and
 so can a user who edits a model file while a process runs).
 
 - :func:`memoize` caches by the (hashable) arguments, least recently used first out.
 - :func:`memoize_per_object` caches by the identity of its first argument, weakly: the
-  entry goes away with the object, so a new object can never see another's result (keying
+  entry goes away with the object (so the result must not refer to it), and a new object
+  can never see another's result (keying
   by ``id()`` could, once the old object is freed and its id reused).
 """
 
